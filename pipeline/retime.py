@@ -67,6 +67,7 @@ class Trajectory:
     joints_deg:     (n, 6) robot joints.
     tcp_pose_base:  (n, 4, 4) TCP pose in the robot base frame (z = spray direction), from the joints.
     problems:       what could not be done as asked (split strokes, shortened approaches, air moves through the part).
+    track_mm:       (n,) position of the robot on its linear track (7th axis); zeros in a cell without a track.
     """
 
     time_s: np.ndarray
@@ -80,6 +81,11 @@ class Trajectory:
     joints_deg: np.ndarray
     tcp_pose_base: np.ndarray
     problems: tuple[str, ...]
+    track_mm: np.ndarray = None  # type: ignore[assignment]  # None -> zeros (no track)
+
+    def __post_init__(self):
+        if self.track_mm is None:
+            object.__setattr__(self, "track_mm", np.zeros(len(self.time_s)))
 
     @property
     def duration_s(self) -> float:
