@@ -105,6 +105,9 @@ class ConcatConfig:
         return asdict(self)
 
 
+PRESETS = {"default": ConcatConfig(), "official": ConcatConfig.official()}
+
+
 @dataclass(frozen=True)
 class MaskReport:
     """What happened to the segments of one confident path mask.
