@@ -1,0 +1,136 @@
+"""Coverage figures of a painted part (absolute, and relative to a reference), and the simulate entry points."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..paths import Paths
+from .config import SimConfig
+from .deposition import deposit_with_rays, paths_thickness, sample_timed
+from .surface import PaintSurface
+
+
+def relative_coverage(thickness_um: np.ndarray, reference_thickness_um: np.ndarray,
+                      percentile: float = 10.0) -> tuple[float, float]:
+    """The paper's coverage (MaskPlanner reference 6.3) -> (coverage in [0, 1], threshold tau in um).
+
+    tau = the `percentile` of the reference's non-zero face thicknesses; the reference set = faces where the reference
+    is non-zero and >= tau; coverage = fraction of the reference set (by face count, as the paper) whose thickness
+    is >= tau. Both arrays are per face of the same surface, (F,).
+    """
+    th = np.asarray(thickness_um, float)
+    ref = np.asarray(reference_thickness_um, float)
+    if th.shape != ref.shape:
+        raise ValueError(f"thickness {th.shape} and reference {ref.shape} must be per face of the same surface")
+    painted = ref[ref > 0]
+    if not len(painted):
+        raise ValueError("the reference deposits no paint: relative coverage is undefined")
+    tau = float(np.percentile(painted, percentile))
+    reference_set = (ref > 0) & (ref >= tau)
+    return float(np.mean(th[reference_set] >= tau)), tau
+
+
+def _weighted_quantile(values: np.ndarray, weights: np.ndarray, q: float) -> float:
+    order = np.argsort(values)
+    cum = np.cumsum(weights[order])
+    return float(values[order][min(np.searchsorted(cum, q * cum[-1]), len(values) - 1)])
+
+
+@dataclass(frozen=True)
+class Coverage:
+    """Paint on a part and how well it covers it. Arrays are per face of the simulated (subdivided) mesh.
+
+    vertices_mm (V, 3), faces (F, 3): the simulated mesh, to draw the thickness on.
+    source_face (F,): input-mesh face each face came from.
+    thickness_um (F,), face_areas_mm2 (F,), exterior (F,) bool: the paintable exterior.
+    target_um: absolute threshold used; absolute_coverage: area fraction of the paintable exterior with thickness
+    >= target_um (and > 0). relative_coverage / reference_threshold_um: the paper's figure against a reference
+    (None without one). mean/std/min/p5/p95: area-weighted statistics over the paintable exterior.
+    uncovered_faces (n,): exterior faces below target_um. n_rays: visibility rays cast for the deposition.
+    """
+
+    vertices_mm: np.ndarray
+    faces: np.ndarray
+    source_face: np.ndarray
+    thickness_um: np.ndarray
+    face_areas_mm2: np.ndarray
+    exterior: np.ndarray
+    target_um: float
+    absolute_coverage: float
+    relative_coverage: float | None
+    reference_threshold_um: float | None
+    mean_um: float
+    std_um: float
+    min_um: float
+    p5_um: float
+    p95_um: float
+    uncovered_faces: np.ndarray
+    n_rays: int
+
+    def figures(self) -> dict:
+        """The scalar figures plus the uncovered faces, JSON-able."""
+        return {
+            "absolute_coverage": self.absolute_coverage,
+            "relative_coverage": self.relative_coverage,
+            "target_um": self.target_um,
+            "reference_threshold_um": self.reference_threshold_um,
+            "thickness_mean_um": self.mean_um,
+            "thickness_std_um": self.std_um,
+            "thickness_min_um": self.min_um,
+            "thickness_p5_um": self.p5_um,
+            "thickness_p95_um": self.p95_um,
+            "n_faces": int(len(self.faces)),
+            "exterior_area_mm2": float(self.face_areas_mm2[self.exterior].sum()),
+            "uncovered_area_mm2": float(self.face_areas_mm2[self.uncovered_faces].sum()),
+            "n_uncovered_faces": int(len(self.uncovered_faces)),
+            "uncovered_faces": self.uncovered_faces.tolist(),
+            "n_rays": self.n_rays,
+        }
+
+
+def coverage_figures(surface: PaintSurface, thickness_um: np.ndarray, config: SimConfig = SimConfig(),
+                     reference_thickness_um: np.ndarray | None = None, n_rays: int = 0) -> Coverage:
+    """Coverage of a thickness field (F,) on `surface`, absolute and (with a reference field) relative."""
+    th = np.asarray(thickness_um, float)
+    if th.shape != (surface.n_faces,):
+        raise ValueError(f"thickness has shape {th.shape}, expected ({surface.n_faces},)")
+    ext = surface.exterior
+    areas = surface.areas_mm2
+    if not ext.any():
+        raise ValueError("no face of the part is visible from outside: nothing is paintable")
+    w, v = areas[ext], th[ext]
+    painted = v > 0
+    if config.target_um is not None:
+        target = float(config.target_um)
+    else:
+        target = config.target_fraction * float(np.average(v[painted], weights=w[painted])) if painted.any() else 0.0
+    reached = (th >= target) & (th > 0)
+    mean = float(np.average(v, weights=w))
+    rel, tau = (None, None)
+    if reference_thickness_um is not None:
+        rel, tau = relative_coverage(th, reference_thickness_um, config.reference_percentile)
+    return Coverage(
+        vertices_mm=np.asarray(surface.mesh.vertices, float), faces=np.asarray(surface.mesh.faces),
+        source_face=surface.source_face, thickness_um=th, face_areas_mm2=areas, exterior=ext,
+        target_um=target, absolute_coverage=float(w[reached[ext]].sum() / w.sum()),
+        relative_coverage=rel, reference_threshold_um=tau,
+        mean_um=mean, std_um=float(np.sqrt(np.average((v - mean) ** 2, weights=w))), min_um=float(v.min()),
+        p5_um=_weighted_quantile(v, w, 0.05), p95_um=_weighted_quantile(v, w, 0.95),
+        uncovered_faces=np.flatnonzero(ext & ~reached), n_rays=int(n_rays))
+
+
+def simulate_trajectory(surface: PaintSurface, positions_mm: np.ndarray, approach: np.ndarray, time_s: np.ndarray,
+                        spray: np.ndarray, config: SimConfig = SimConfig(),
+                        reference_thickness_um: np.ndarray | None = None) -> Coverage:
+    """Paint a timed trajectory (arrays as in sample_timed) and judge the coverage."""
+    pos, app, dwell, travel = sample_timed(positions_mm, approach, time_s, spray, config.time_step_s)
+    th, rays = deposit_with_rays(surface, pos, app, dwell, config.gun, travel, config.chunk_poses)
+    return coverage_figures(surface, th, config, reference_thickness_um, rays)
+
+
+def simulate_paths(surface: PaintSurface, paths: Paths, config: SimConfig = SimConfig(),
+                   reference_thickness_um: np.ndarray | None = None) -> Coverage:
+    """Paint an untimed pose set (see paths_thickness) and judge the coverage."""
+    th, rays = paths_thickness(surface, paths, config)
+    return coverage_figures(surface, th, config, reference_thickness_um, rays)

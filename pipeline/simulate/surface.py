@@ -1,0 +1,141 @@
+"""The painted surface: the part mesh subdivided to small faces, with its visibility (embree) queries."""
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import trimesh
+from scipy.spatial import cKDTree
+
+from .config import SimConfig
+from .exterior import paintable_exterior
+
+
+class _Occlusion:
+    """Segment occlusion queries on a triangle mesh with embree (embreex), in float32 around the mesh centre.
+
+    embreex is required: without it ray casting falls back to pure Python, thousands of times slower.
+    (trimesh's RayMeshIntersector wraps the same scene, but offers no ray length limit, which is the query needed here,
+    and its conversions cost more than the ray casting itself.)
+    """
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray):
+        try:
+            scene_module = importlib.import_module("embreex.rtcore_scene")
+            mesh_module = importlib.import_module("embreex.mesh_construction")
+        except ImportError as err:
+            raise RuntimeError(
+                "paint simulation needs the embree ray tracer: install the Python package embreex "
+                f"(pip install embreex); it could not be imported ({err})"
+            ) from err
+        self.offset = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
+        self.scene = scene_module.EmbreeScene()
+        mesh_module.TriangleMesh(scene=self.scene, vertices=(vertices - self.offset).astype(np.float32),
+                                 indices=np.ascontiguousarray(faces, dtype=np.int32))
+
+    def clear(self, origins: np.ndarray, directions: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+        """(n,) bool: no triangle crosses the segment origins (n, 3) + [0, lengths (n,)] * unit directions (n, 3)."""
+        return self.scene.run((origins - self.offset).astype(np.float32), directions.astype(np.float32),
+                              dists=lengths.astype(np.float32), query="OCCLUDED") == -1
+
+
+def subdivide_triangles(triangles: np.ndarray, max_edge_mm: float,
+                        max_faces: int = 2_000_000) -> tuple[np.ndarray, np.ndarray]:
+    """Split triangles (T, 3, 3) at the midpoint of their longest edge until no edge is longer than max_edge_mm.
+
+    Returns (triangles (T', 3, 3), source (T',) index of the input triangle each piece came from); winding is kept.
+    Longest-edge bisection keeps the pieces of a long sliver few and well shaped (a 4-way split would keep them
+    slivers and multiply them); neighbours are split independently, which leaves T-junctions but no gaps.
+    Raises ValueError, before memory runs out, when the result would exceed max_faces.
+    """
+    tri = np.asarray(triangles, float)
+    source = np.arange(len(tri))
+    done_tri, done_src, n_done = [], [], 0
+    while True:
+        edges = np.linalg.norm(tri[:, [1, 2, 0]] - tri, axis=2)  # edge k runs from corner k to corner k+1
+        if not np.isfinite(edges).all():
+            raise ValueError("the mesh has non-finite vertex coordinates")
+        longest = edges.argmax(axis=1)
+        split = edges[np.arange(len(tri)), longest] > max_edge_mm
+        done_tri.append(tri[~split])
+        done_src.append(source[~split])
+        n_done += int((~split).sum())
+        tri, source, longest = tri[split], source[split], longest[split]
+        if not len(tri):
+            break
+        if n_done + 2 * len(tri) > max_faces:
+            area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1) / 2
+            longest_mm = edges[split].max(axis=1)  # pieces still to come: by length (slivers) or by area
+            estimate = n_done + np.maximum(2 * longest_mm / max_edge_mm, 5 * area / max_edge_mm ** 2).sum()
+            raise ValueError(
+                f"subdividing the mesh to {max_edge_mm:g} mm edges gives about {estimate:,.0f} faces, over the "
+                f"limit of {max_faces:,}; simulate with a larger max_edge_mm (about "
+                f"{max_edge_mm * estimate / max_faces:.0f}) or a coarser mesh")
+        rows = np.arange(len(tri))
+        a, b, c = tri[rows, longest], tri[rows, (longest + 1) % 3], tri[rows, (longest + 2) % 3]
+        mid = (a + b) / 2
+        tri = np.concatenate([np.stack([a, mid, c], axis=1), np.stack([mid, b, c], axis=1)])
+        source = np.concatenate([source, source])
+    return np.concatenate(done_tri), np.concatenate(done_src)
+
+
+class PaintSurface:
+    """The surface the simulator paints: the part mesh subdivided to `max_edge_mm`, with what every step needs.
+
+    mesh:        subdivided trimesh (mm), a triangle soup (3 vertices of its own per face); thickness arrays are per
+                 face of this mesh.
+    source_face: (F,) index of the input mesh face each face came from.
+    centroids_mm (F, 3), normals (F, 3) unit, areas_mm2 (F,).
+    two_sided:   whether paint reaches both sides of a face.
+    exterior:    (F,) bool, faces visible from outside the part (see `paintable_exterior`).
+    """
+
+    def __init__(self, mesh: trimesh.Trimesh, config: SimConfig = SimConfig()):
+        if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+            raise ValueError("simulation needs a triangle mesh with at least one face")
+        triangles, index = subdivide_triangles(np.asarray(mesh.vertices, float)[np.asarray(mesh.faces)],
+                                               config.max_edge_mm, config.max_faces)
+        keep = trimesh.triangles.area(triangles) > 0  # degenerate faces have no normal and no area
+        triangles, index = triangles[keep], index[keep]
+        vertices = triangles.reshape(-1, 3)
+        faces = np.arange(len(vertices)).reshape(-1, 3)
+        centroids = triangles.mean(axis=1)
+        # Patches: the pieces of one input face within one cube of 1.5 edge sizes. Their faces are coplanar, so a
+        # pose's whole patch is culled at once when the nozzle is behind the plane or the patch clearly off the cone.
+        cell = np.floor(centroids / (1.5 * config.max_edge_mm)).astype(np.int64)
+        cell -= cell.min(axis=0)
+        dims = cell.max(axis=0) + 1
+        key = ((index * dims[0] + cell[:, 0]) * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
+        _, patch = np.unique(key, return_inverse=True)
+        order = np.argsort(patch, kind="stable")
+        patch = patch[order]
+        self.mesh = trimesh.Trimesh(vertices, faces[order], process=False)
+        self.source_face = index[order]
+        self.centroids_mm = centroids[order]
+        self.normals = np.asarray(self.mesh.face_normals, float)
+        self.areas_mm2 = np.asarray(self.mesh.area_faces, float)
+        self.plane_offsets_mm = np.einsum("ij,ij->i", self.centroids_mm, self.normals)
+        self.patch_count = np.bincount(patch)
+        self.patch_start = np.cumsum(self.patch_count) - self.patch_count
+        self.patch_centres_mm = np.add.reduceat(self.centroids_mm, self.patch_start) / self.patch_count[:, None]
+        self.patch_radii_mm = np.maximum.reduceat(
+            np.linalg.norm(self.centroids_mm - self.patch_centres_mm[patch], axis=1), self.patch_start)
+        self.patch_tree = cKDTree(self.patch_centres_mm)
+        if config.two_sided is None:  # closed solids are painted from outside only; open shells on both sides
+            merged = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+            merged.merge_vertices()
+            self.two_sided = not merged.is_watertight
+        else:
+            self.two_sided = bool(config.two_sided)
+        self._occlusion = _Occlusion(vertices, self.mesh.faces)
+        self.exterior = paintable_exterior(self, config.exterior_directions, config.floor)
+
+    @property
+    def n_faces(self) -> int:
+        return len(self.centroids_mm)
+
+    def visible(self, origins: np.ndarray, directions: np.ndarray, distances: np.ndarray) -> np.ndarray:
+        """(n,) bool: the points origins (n, 3) + distances (n,) * unit directions (n, 3), on the surface, are seen
+        from the origins: no part of the mesh lies on the way (stopping 0.01 % + 0.01 mm short of the point keeps
+        the target face itself out)."""
+        return self._occlusion.clear(origins, directions, distances * (1 - 1e-4) - 1e-2)
