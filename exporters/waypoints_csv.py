@@ -30,4 +30,4 @@ def waypoints_csv(program, options=None) -> dict[str, bytes]:
     return {"waypoints.csv": out.getvalue().encode()}
 
 
-exporter = Exporter("waypoints-csv", "all trajectory samples with joints (CSV)", waypoints_csv)
+exporter = Exporter("waypoints-csv", "all trajectory samples with joints (CSV)", waypoints_csv, (".csv",))

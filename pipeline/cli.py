@@ -12,6 +12,7 @@ from . import __version__
 
 COMMANDS = {  # name -> "module:click command", relative to this package
     "run": ".cli_run:run",
+    "exporters": ".cli_exporters:exporters_cmd",
     "dataset": ".data.cli:dataset",
     "train": ".learning.cli:train",
     "predict": ".learning.cli:predict",

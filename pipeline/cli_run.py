@@ -17,9 +17,17 @@ STATUS_STYLE = {"done": "green", "skipped": "cyan", "failed": "red", "refused": 
 
 
 def _load_cell(path):
-    from .robot.cell import default_cell, load_cell
+    """(cell, its [exporters.NAME] option tables): the tables belong to the export stage, not to the cell."""
+    from .robot.cell import cell_from_dict, default_cell
+    from .robot.model import read_toml
 
-    return load_cell(path) if path else default_cell()
+    if not path:
+        return default_cell(), {}
+    data = read_toml(path, "cell")
+    tables = data.pop("exporters", {})
+    if not isinstance(tables, dict):
+        raise ValueError(f"{path}: key 'exporters': must be a table of [exporters.NAME] tables")
+    return cell_from_dict(data, str(path), path.parent), tables
 
 
 @click.command("run")
@@ -32,8 +40,9 @@ def _load_cell(path):
               help="Use ready-made paths instead of a planner: <part file stem>.txt in the PaintNet format.")
 @click.option("--cell", type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="Cell config (TOML); default: the built-in cell (ABB IRB 52 and a 4-index turntable).")
-@click.option("--exporter", "exporters", multiple=True, metavar="NAME",
-              help="Extra exporter plugin (repeatable); waypoints-csv and paintnet-offline are always written.")
+@click.option("--exporter", "exporters", multiple=True, metavar="NAME[:KEY=VALUE,...]",
+              help="Extra exporter with options, e.g. rapid:zone=z10,speed=v250 (repeatable; see `ocmg exporters`); "
+                   "waypoints-csv and paintnet-offline are always written.")
 @click.option("--units", type=click.Choice(sorted(MM_PER_UNIT)), help="Unit of the part files (default: read "
               "from the file or inferred from its size).")
 @click.option("--jobs", default=1, show_default=True, type=click.IntRange(1, 64), help="Parts processed at once.")
@@ -50,22 +59,28 @@ def run(inputs, out_dir, model, paths_dir, cell, exporters, units, jobs, seed, n
     if not files:
         raise click.UsageError(f"no part files found in {', '.join(map(str, inputs))}")
     try:
-        cell_config = _load_cell(cell)
-        from .export import choose_exporters
+        cell_config, exporter_tables = _load_cell(cell)
+        from ocmg.plugins import load_registry
 
-        choose_exporters(exporters)
+        from .export import plan_exports
+
+        registry = load_registry()
+        for failure in registry.failures:
+            console.print(f"[yellow]warning[/] {escape(str(failure))}")
+        export_plan = plan_exports(exporters, exporter_tables, str(cell), registry)
     except Exception as err:
         raise click.ClickException(str(err))
     settings = RunSettings(
         cell=cell_config, model=str(model) if model else None, model_sha256=file_sha256(model) if model else None,
-        paths_dir=str(paths_dir) if paths_dir else None, exporters=tuple(exporters), seed=seed,
+        paths_dir=str(paths_dir) if paths_dir else None, exporters=export_plan, seed=seed,
         simulate=not no_simulate, ingest=IngestConfig(units=units),
         # A part on a turntable stands on it: its underside is not paintable and does not count against coverage.
         sim=SimConfig(floor=cell_config.presentation.kind == "turntable"))
     planner = f"model {model}" if model else f"paths from {paths_dir}"
     console.print(f"ocmg run: {len(files)} part file(s) -> {escape(str(out_dir))}\n"
                   f"  planner: {escape(planner)}\n  cell: {escape(cell_config.source)} "
-                  f"(robot {escape(cell_config.robot.name)}, {cell_config.presentation.count} presentation(s))")
+                  f"(robot {escape(cell_config.robot.name)}, {cell_config.presentation.count} presentation(s))\n"
+                  f"  exporters: {escape(', '.join(export_plan.names))}")
 
     progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                         console=console, transient=True)

@@ -1,14 +1,21 @@
-"""The `export` stage: a planned part -> the files each chosen exporter makes (bytes only; ocmg.write writes them)."""
+"""The `export` stage: a planned part -> the files each chosen exporter makes (bytes only; ocmg.write writes them).
+
+The exporter registry is loaded once per batch (`plan_exports`), the choice and the options are resolved there,
+and the resulting ExportPlan travels to the worker processes inside the run settings: nothing is rediscovered per
+part.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterable
+from typing import Any, Iterable, Mapping
 
-from ocmg.plugins import Exporter, ExporterError, discover, run_exporter
+import numpy as np
+
+from ocmg.plugins import Exporter, ExporterError, Registry, load_registry, run_exporter
 from .retime import Trajectory
 from .robot.cell import CellConfig
 
-# Every run writes these; --exporter adds more.
+# Every run writes these; --exporter and [exporters.NAME] tables in the cell config add more.
 REQUIRED_EXPORTERS = ("waypoints-csv", "paintnet-offline")
 
 
@@ -16,32 +23,83 @@ REQUIRED_EXPORTERS = ("waypoints-csv", "paintnet-offline")
 class Program:
     """Everything an exporter needs for one part.
 
-    part_name:  safe identifier (file names, program and module names).
-    trajectory: the timed job: TCP poses in the part frame, joints, spray flag, presentation per sample.
-    cell:       robot, tool, spray output and presentations the program is for.
+    part_name:   safe identifier (file names, program and module names; exporters sanitise it further per language).
+    trajectory:  the timed job: TCP poses in the part frame, joints, spray flag, presentation per sample.
+    cell:        robot, tool, spray output and presentations the program is for.
+    part_to_base: (P, 4, 4) part frame -> robot base frame at each presentation (P = cell.presentation.count).
     """
 
     part_name: str
     trajectory: Trajectory
     cell: CellConfig
+    part_to_base: np.ndarray
 
 
-def choose_exporters(names: Iterable[str]) -> list[Exporter]:
-    """The required exporters plus the named ones, in that order; an unknown name is an error listing the known."""
-    available = discover()
-    wanted = list(dict.fromkeys([*REQUIRED_EXPORTERS, *names]))
-    unknown = [n for n in wanted if n not in available]
+@dataclass(frozen=True)
+class ExportPlan:
+    """The chosen exporters, in order, each with its resolved options (every option, defaults filled in)."""
+
+    chosen: tuple[tuple[Exporter, tuple[tuple[str, Any], ...]], ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(e.name for e, _ in self.chosen)
+
+    def to_dict(self) -> dict:
+        """What decides the outputs (for the settings hash): names and option values, no code objects."""
+        return {e.name: dict(opts) for e, opts in self.chosen}
+
+
+def parse_exporter_spec(spec: str) -> tuple[str, dict[str, str]]:
+    """'rapid:zone=z10,speed=v250' -> ('rapid', {'zone': 'z10', 'speed': 'v250'}); 'rapid' -> ('rapid', {})."""
+    name, _, rest = spec.partition(":")
+    options: dict[str, str] = {}
+    for item in filter(None, (s.strip() for s in rest.split(","))):
+        key, eq, value = item.partition("=")
+        if not eq or not key.strip():
+            raise ExporterError(f"--exporter {spec!r}: option {item!r} must be KEY=VALUE")
+        options[key.strip()] = value.strip()
+    if not name.strip():
+        raise ExporterError(f"--exporter {spec!r}: no exporter name before ':'")
+    return name.strip(), options
+
+
+def plan_exports(specs: Iterable[str] = (), tables: Mapping[str, Mapping] | None = None, tables_source: str = "",
+                 registry: Registry | None = None) -> ExportPlan:
+    """The required exporters, those named in `specs` (--exporter NAME[:KEY=VALUE,...]) and those with a table in
+    the cell config (`tables`: {name: {option: value}} from `[exporters.NAME]`), in that order. Command-line options
+    override the table's, key by key. An unknown exporter or option is an ExporterError; so is a named exporter
+    whose plugin failed to load (with the reason)."""
+    registry = registry or load_registry()
+    tables = dict(tables or {})
+    given: dict[str, dict[str, tuple[Any, str]]] = {n: {} for n in REQUIRED_EXPORTERS}
+    for name, table in tables.items():
+        if not isinstance(table, Mapping):
+            raise ExporterError(f"{tables_source}: [exporters.{name}] must be a table of options")
+        given.setdefault(name, {}).update({k: (v, f"[exporters.{name}] in {tables_source}") for k, v in table.items()})
+    for spec in specs:
+        name, options = parse_exporter_spec(spec)
+        given.setdefault(name, {}).update({k: (v, f"--exporter {spec}") for k, v in options.items()})
+    unknown = [n for n in given if n not in registry.exporters]
     if unknown:
+        failed = [str(f) for f in registry.failures]
         raise ExporterError(f"unknown exporter {', '.join(map(repr, unknown))}; installed: "
-                            f"{', '.join(sorted(available))}")
-    return [available[n] for n in wanted]
+                            f"{', '.join(sorted(registry.exporters))}" + "".join(f"; {f}" for f in failed))
+    chosen = []
+    for name, opts in given.items():
+        exporter = registry.exporters[name]
+        full = exporter.resolve_options({})
+        for key, (value, where) in opts.items():
+            full[key] = exporter.resolve_options({key: value}, where)[key]
+        chosen.append((exporter, tuple(sorted(full.items()))))
+    return ExportPlan(tuple(chosen))
 
 
-def export(program: Program, exporters: Iterable[Exporter]) -> dict[str, bytes]:
-    """All files of all exporters; two exporters claiming one file name is an error."""
+def export(program: Program, plan: ExportPlan) -> dict[str, bytes]:
+    """All files of all chosen exporters; two exporters claiming one file name is an error."""
     files: dict[str, bytes] = {}
-    for exporter in exporters:
-        for name, data in run_exporter(exporter, program).items():
+    for exporter, options in plan.chosen:
+        for name, data in run_exporter(exporter, program, dict(options)).items():
             if name in files:
                 raise ExporterError(f"exporter {exporter.name!r} writes {name}, which another exporter also writes")
             files[name] = data

@@ -21,7 +21,7 @@ import numpy as np
 from . import __version__
 from .concatenate import ConcatConfig, concatenate
 from .data.paintnet import read_trajectory
-from .export import Program, choose_exporters, export
+from .export import ExportPlan, Program, export, plan_exports
 from .ingest import IngestConfig, IngestError, Part, ingest, safe_name
 from .paths import Paths
 from .reach import reach
@@ -45,7 +45,7 @@ class RunSettings:
     model: str | None = None
     model_sha256: str | None = None
     paths_dir: str | None = None
-    exporters: tuple[str, ...] = ()
+    exporters: ExportPlan = field(default_factory=plan_exports)  # chosen once per batch, with their options
     seed: int = 0
     simulate: bool = True
     ingest: IngestConfig = IngestConfig()
@@ -56,6 +56,7 @@ class RunSettings:
     def to_dict(self) -> dict:
         d = asdict(self)
         d["cell"] = self.cell.to_dict()
+        d["exporters"] = self.exporters.to_dict()
         d.pop("model")  # the file's content counts, not where it lies
         d["ocmg_version"] = __version__
         return d
@@ -146,7 +147,7 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
             coverage = simulate_trajectory(surface, trajectory.positions_mm, trajectory.approach,
                                            trajectory.time_s, trajectory.spray, settings.sim)
         lap("simulate")
-    files = export(Program(name, trajectory, settings.cell), choose_exporters(settings.exporters))
+    files = export(Program(name, trajectory, settings.cell, reached.part_to_base), settings.exporters)
     lap("export")
 
     spray_dt = np.diff(trajectory.time_s, prepend=trajectory.time_s[:1])

@@ -1,4 +1,4 @@
-"""The exporter plugin contract and its discovery.
+"""The exporter plugin contract and its registry.
 
 An exporter is a pure function from a Program (everything planned for one part) to the files it produces:
 ``export(program, options) -> {relative_file_name: bytes}``. It never touches the disk; ocmg writes the files, atomically,
@@ -8,46 +8,117 @@ the built-in ones are registered there exactly like a third-party package's::
     # pyproject.toml of your package
     [project.entry-points."ocmg.exporters"]
     my_format = "my_package.my_module:exporter"      # an ocmg.plugins.Exporter
+
+`options` is a dict holding every declared Option: the user's values (``--exporter name:key=value,...`` or an
+``[exporters.name]`` table in the cell config), converted by Option.parse, and the defaults for the rest.
 """
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib.metadata import entry_points
-from typing import Callable, Mapping
+from typing import Any, Callable, Mapping
 
 ENTRY_POINT_GROUP = "ocmg.exporters"
 _SAFE_FILE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
+def parse_bool(value) -> bool:
+    """TOML booleans as they are; 'true/false/yes/no/on/off/1/0' from the command line."""
+    if isinstance(value, bool):
+        return value
+    text = str(value).strip().lower()
+    if text in ("true", "yes", "on", "1"):
+        return True
+    if text in ("false", "no", "off", "0"):
+        return False
+    raise ValueError(f"expected true or false, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Option:
+    """One exporter option. parse turns a command-line string (or a TOML value) into the value, raising ValueError
+    on a bad one; default is used when the user gives none (None: the exporter derives it, e.g. from the cell)."""
+
+    name: str
+    default: Any
+    help: str
+    parse: Callable[[Any], Any] = str
+
+
 @dataclass(frozen=True)
 class Exporter:
-    """name: what users pass to --exporter; export(program, options) -> {file name: bytes}."""
+    """name: what users pass to --exporter; export(program, options) -> {file name: bytes}.
+
+    extensions: the file name endings it writes (for `ocmg exporters`); options: what it accepts."""
 
     name: str
     description: str
     export: Callable[..., Mapping[str, bytes]]
+    extensions: tuple[str, ...] = ()
+    options: tuple[Option, ...] = ()
+
+    def resolve_options(self, given: Mapping[str, Any], where: str = "") -> dict[str, Any]:
+        """Every option's value: `given` converted, defaults for the rest. An unknown option or a bad value is an
+        ExporterError naming the exporter, the option and `where` it was given."""
+        known = {o.name: o for o in self.options}
+        at = f" ({where})" if where else ""
+        out = {o.name: o.default for o in self.options}
+        for key, value in given.items():
+            if key not in known:
+                allowed = ", ".join(known) or "none"
+                raise ExporterError(f"exporter {self.name!r} has no option {key!r}{at}; its options: {allowed}")
+            try:
+                out[key] = known[key].parse(value)
+            except (ValueError, TypeError) as err:
+                raise ExporterError(f"exporter {self.name!r} option {key!r}{at}: {err}") from None
+        return out
 
 
 class ExporterError(RuntimeError):
-    """An exporter that cannot be loaded or that returned something unusable."""
+    """An exporter that cannot be found or configured, or that returned something unusable."""
 
 
-def discover() -> dict[str, Exporter]:
-    """Every installed exporter by name. A broken plugin is reported, never silently skipped."""
+@dataclass(frozen=True)
+class LoadFailure:
+    """An entry point that could not be used: its distribution (package), the entry point and why."""
+
+    package: str
+    entry_point: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"exporter plugin {self.entry_point} from package {self.package!r} failed to load: {self.message}"
+
+
+@dataclass(frozen=True)
+class Registry:
+    """Every usable exporter by name, plus the entry points that failed (reported, never fatal for the others)."""
+
+    exporters: Mapping[str, Exporter]
+    failures: tuple[LoadFailure, ...] = field(default=())
+
+
+def load_registry() -> Registry:
+    """Load every `ocmg.exporters` entry point once. A plugin that raises on import, is not an Exporter, or reuses
+    a name already taken becomes a LoadFailure naming its package and entry point; the rest still load."""
     found: dict[str, Exporter] = {}
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
+    failures: list[LoadFailure] = []
+    for ep in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
+        package = ep.dist.name if getattr(ep, "dist", None) is not None else "?"
+        where = f"{ep.name} = {ep.value!r}"
         try:
             obj = ep.load()
-        except Exception as err:
-            raise ExporterError(f"exporter plugin {ep.name!r} ({ep.value}) failed to load: {err}") from err
+        except Exception as err:  # a broken plugin must not take the others down
+            failures.append(LoadFailure(package, where, f"{type(err).__name__}: {err}"))
+            continue
         if not isinstance(obj, Exporter):
-            raise ExporterError(f"exporter plugin {ep.name!r} ({ep.value}) is a {type(obj).__name__}, "
-                                "not an ocmg.plugins.Exporter")
-        if obj.name in found:
-            raise ExporterError(f"two exporter plugins are named {obj.name!r}")
-        found[obj.name] = obj
-    return found
+            failures.append(LoadFailure(package, where, f"it is a {type(obj).__name__}, not an ocmg.plugins.Exporter"))
+        elif obj.name in found:
+            failures.append(LoadFailure(package, where, f"the name {obj.name!r} is already taken by another exporter"))
+        else:
+            found[obj.name] = obj
+    return Registry(found, tuple(failures))
 
 
 def run_exporter(exporter: Exporter, program, options: Mapping | None = None) -> dict[str, bytes]:

@@ -7,7 +7,8 @@ import trimesh
 from click.testing import CliRunner
 from scipy.spatial.distance import cdist
 
-from ocmg.data.paintnet import trajectory_bytes, write_sample, write_splits
+from ocmg.data.paintnet import write_sample, write_splits
+from ocmg.exporters.paintnet_offline import trajectory_bytes
 from ocmg.data.paintnet import read_trajectory
 from ocmg.metrics import (concat_failures, dtw_path, fold_points, mean_squared_jerk, nop_metrics, path_ap, path_fscore,
                           pcd, pcd_xyz)

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ocmg.data.paintnet import read_trajectory, trajectory_bytes
+from ocmg.data.paintnet import read_trajectory
+from ocmg.exporters.paintnet_offline import trajectory_bytes
 from ocmg.data.synth.cuboids import generate_cuboids
 
 WAYPOINT_COLUMNS = ("path_id,point_index,time_s,x_mm,y_mm,z_mm,ax,ay,az,speed_mm_s,spray,presentation,track_mm,"

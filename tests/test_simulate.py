@@ -8,7 +8,7 @@ import pytest
 import trimesh
 from click.testing import CliRunner
 
-from ocmg.data.paintnet import trajectory_bytes
+from ocmg.exporters.paintnet_offline import trajectory_bytes
 from ocmg.paths import Paths
 from ocmg.simulate import (Coverage, GunConfig, PaintSurface, SimConfig, coverage_figures, deposit, paths_thickness,
                            relative_coverage, sample_timed, simulate_paths, simulate_trajectory)

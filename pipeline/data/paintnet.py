@@ -14,14 +14,13 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from ..paths import Paths, approach_to_euler_deg, euler_deg_to_approach
+from ..exporters.paintnet_offline import HEADER, trajectory_bytes
+from ..paths import Paths, euler_deg_to_approach
 from ..write import write_atomic
 
-HEADER = ("X", "Y", "Z", "A", "B", "C", "strokeId")
 TRAJECTORY_FILE = "trajectory.txt"
 SPLITS = ("train", "test")
 MAX_ABS_ANGLE_DEG = 360.0  # a larger |angle| means the column is not PaintNet degrees (or is corrupt)
-_UNIT_TOL = 1e-5  # the official exporter's tolerance on |R e_x - a|
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
 
 
@@ -80,22 +79,6 @@ def write_splits(category_dir: Path, train: list[str], test: list[str]) -> None:
 
 
 # ---------------------------------------------------------------- trajectories
-
-
-def trajectory_bytes(paths: Paths) -> bytes:
-    """Paths -> the bytes of a `trajectory.txt` (positions to 1 um, angles to 1e-5 degree: the approach survives
-    the round trip to ~2e-7)."""
-    norms = np.linalg.norm(paths.approach, axis=1)
-    if len(norms) and np.abs(norms - 1.0).max() > _UNIT_TOL:
-        i = int(np.argmax(np.abs(norms - 1.0)))
-        raise ValueError(f"approach vector {i} has norm {norms[i]:.6f}; approach vectors must be unit")
-    if not (np.isfinite(paths.positions_mm).all() and np.isfinite(paths.approach).all()):
-        raise ValueError("paths contain NaN or infinite values")
-    angles = approach_to_euler_deg(paths.approach)
-    rows = np.column_stack([np.round(paths.positions_mm, 3), np.round(angles, 5)]) + 0.0  # + 0.0: no '-0.000'
-    values = [v for row, sid in zip(rows.tolist(), paths.path_ids.tolist()) for v in (*row, sid)]
-    body = ("%.3f;%.3f;%.3f;%.5f;%.5f;%.5f;%d\n" * len(rows)) % tuple(values)  # one C-level format: fast
-    return (";".join(HEADER) + "\n" + body).encode()
 
 
 def _parse_trajectory(file: Path, text: str, any_order: bool = False) -> tuple[Paths | None, list[Defect]]:

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import click
 
-from ..data.paintnet import check_sample_name, load_sample, read_split, trajectory_bytes
+from ..data.paintnet import check_sample_name, load_sample, read_split
+from ..exporters.paintnet_offline import trajectory_bytes
 from ..write import write_atomic
 from .config import PRESETS, TrainConfig, category_key, make_preset, with_epochs
 

@@ -1,0 +1,184 @@
+"""A Program as the controller exporters see it: one motion target per distinct trajectory sample, with the move
+type, speed, stop point, gun switching and presentation of each, plus the helpers every controller format needs
+(arm configuration from the IK branch, identifier sanitising, splitting into chunks).
+
+Targets are the trajectory's own samples (every ~10 mm while painting at 250 mm/s), so a controller replays the
+timed path that was simulated; repeats of one posture (the robot standing still while the part is re-presented)
+collapse into one target with a dwell. The move arriving at a target is
+  paint     (linear, paint speed) between two painting samples,
+  approach  (linear, approach speed) where the TCP slides along its own spray axis at a fixed orientation
+            (the approach and retract lines of retime),
+  air       (joint move, air speed) everywhere else (joint-space air moves, the way home).
+The gun switches on when the robot arrives at the first sample of a stroke and off when it arrives at its last.
+Every one of those is a stop point (retime times every move rest to rest), so the switching is exact.
+"""
+from __future__ import annotations
+
+import re
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ocmg.robot.opw import forward, inverse
+
+PAINT, APPROACH, AIR = 0, 1, 2
+_SAME_ORIENTATION_RAD = 1e-4
+_AT_REST_MM_S = 1e-3
+
+
+@dataclass(frozen=True)
+class Cycle:
+    """m targets of one program (arrays over targets) and the frames they are given in.
+
+    sample:       (m,) index of the trajectory sample each target is (the first of a run of repeats).
+    positions_mm: (m, 3) TCP in the part frame of the target's presentation.
+    rotations:    (m, 3, 3) TCP orientation (z = spray direction) in that frame.
+    joints_deg:   (m, 6) the IK solution (for configuration data).
+    presentation: (m,) int.
+    move:         (m,) PAINT / APPROACH / AIR: the move arriving at the target (target 0: AIR, from anywhere).
+    speed_mm_s:   (m,) TCP speed of that move (the cell's paint, approach or air speed).
+    stop:         (m,) bool: the robot is at rest at the target (exact stop); else it blends through.
+    gun_on:       (m,) bool: the gun switches on on arrival; gun_off: switches off on arrival.
+    change:       (m,) bool: the part is re-presented here (robot at home), the presentation of the target.
+    dwell_s:      (m,) time the robot stands at the target (the presentation's index time).
+    extax:        (m, k) external axis values: turntable degrees and/or linear track mm, per extax_names.
+    part_to_base: (P, 4, 4) frame of each presentation in the robot base frame.
+    tool:         (4, 4) TCP in the flange frame.
+    """
+
+    sample: np.ndarray
+    positions_mm: np.ndarray
+    rotations: np.ndarray
+    joints_deg: np.ndarray
+    presentation: np.ndarray
+    move: np.ndarray
+    speed_mm_s: np.ndarray
+    stop: np.ndarray
+    gun_on: np.ndarray
+    gun_off: np.ndarray
+    change: np.ndarray
+    dwell_s: np.ndarray
+    extax: np.ndarray
+    extax_names: tuple[str, ...]
+    part_to_base: np.ndarray
+    tool: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.sample)
+
+
+def cycle_of(program) -> Cycle:
+    """Program -> Cycle (see the module docstring)."""
+    t, cell = program.trajectory, program.cell
+    n = len(t.time_s)
+    frames = np.asarray(program.part_to_base, float)
+    base_to_part = np.linalg.inv(frames)[t.presentation]
+    rot_part = base_to_part[:, :3, :3] @ t.tcp_pose_base[:, :3, :3]
+    # Runs of repeats: same joints, presentation and gun state as the sample before.
+    still = np.r_[False, np.abs(np.diff(t.joints_deg, axis=0)).max(1) < 1e-6]
+    same = still & np.r_[False, (np.diff(t.presentation) == 0) & (t.spray[1:] == t.spray[:-1])]
+    keep = np.flatnonzero(~same)
+    last = np.r_[keep[1:] - 1, n - 1]
+    # Standing still from the sample before when only the presentation changed there (the wait of an index).
+    first = np.where(still[keep], np.maximum(keep - 1, 0), keep)
+    dwell = np.round(t.time_s[last] - t.time_s[first], 3)
+    change = np.zeros(len(keep), bool)
+    change[np.searchsorted(keep, np.flatnonzero(t.presentation_change), side="right") - 1] = True
+
+    spray = t.spray[keep]
+    prev_spray = np.r_[False, spray[:-1]]
+    next_spray = np.r_[spray[1:], False]
+    same_path = np.r_[False, t.path_id[keep][1:] == t.path_id[keep][:-1]]
+    gun_on = spray & ~(prev_spray & same_path)
+    gun_off = spray & ~(next_spray & np.r_[same_path[1:], False])
+
+    pos = t.positions_mm[keep]
+    rot = rot_part[keep]
+    move = np.full(len(keep), AIR)
+    d = np.diff(pos, axis=0)
+    step = np.linalg.norm(d, axis=1)
+    z_prev = rot[:-1, :, 2]
+    along = np.abs(np.einsum("ij,ij->i", d, z_prev)) >= step * (1 - 1e-6)
+    rel = np.einsum("nji,njk->nik", rot[:-1], rot[1:])
+    angle = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
+    same_pres = np.diff(t.presentation[keep]) == 0
+    move[1:][same_pres & (angle < _SAME_ORIENTATION_RAD) & along] = APPROACH
+    move[1:][spray[1:] & prev_spray[1:] & same_path[1:]] = PAINT
+    m = cell.motion
+    speed = np.array([m.paint_speed_mm_s, m.approach_speed_mm_s, m.air_speed_mm_s])[move]
+    stop = (t.speed_mm_s[keep] < _AT_REST_MM_S) | gun_on | gun_off | change | (dwell > 0)
+    stop[-1] = True
+
+    names, columns = [], []
+    pres = cell.presentation
+    if pres.kind == "turntable":
+        names.append("turntable_deg")
+        columns.append(np.asarray(pres.angles_deg, float)[t.presentation[keep]])
+    track = np.asarray(getattr(t, "track_mm", np.zeros(n)), float)
+    if np.any(track != 0.0):
+        names.append("track_mm")
+        columns.append(track[keep])
+    extax = np.stack(columns, axis=1) if columns else np.zeros((len(keep), 0))
+    return Cycle(keep, pos, rot, t.joints_deg[keep], t.presentation[keep], move, speed, stop, gun_on, gun_off,
+                 change, dwell, extax, tuple(names), frames, cell.flange_to_tcp())
+
+
+# ---- arm configuration -------------------------------------------------------------------------------------------
+
+def arm_branch(robot, joints_deg: np.ndarray) -> np.ndarray:
+    """(m, 6) joints -> (m, 3) int [base_back, elbow_down, wrist_flip]: the OPW IK branch each posture is (ocmg.robot.opw
+    orders its 8 solutions as 4 * base_back + 2 * elbow_down + wrist_flip). Found by solving the posture's own flange
+    pose and picking the solution equal to it (mod 360 degrees)."""
+    q = np.radians(np.atleast_2d(joints_deg))
+    if len(q) == 0:
+        return np.zeros((0, 3), int)
+    cands = inverse(robot, forward(robot, q))                                 # (m, 8, 6)
+    d = cands - q[:, None]
+    d -= 2 * np.pi * np.round(d / (2 * np.pi))
+    err = np.where(np.isnan(d).any(-1), np.inf, np.abs(d).max(-1))
+    k = np.argmin(err, axis=1)
+    return np.stack([k // 4, (k // 2) % 2, k % 2], axis=1)
+
+
+def turns(joints_deg: np.ndarray) -> np.ndarray:
+    """Turn number of each joint: 0 for -180..180 degrees, 1 for 180..540, -1 for -540..-180 (Fanuc's count)."""
+    return np.floor((np.asarray(joints_deg) + 180.0) / 360.0).astype(int)
+
+
+# ---- names -------------------------------------------------------------------------------------------------------
+
+def identifier(name: str, max_len: int, reserved: frozenset[str] = frozenset(), upper: bool = False,
+               fallback: str = "PART") -> str:
+    """A part name as a language identifier: letters, digits and '_' only, starting with a letter, at most max_len
+    characters, not a reserved word (compared case-insensitively; a '_P' suffix is added then)."""
+    text = re.sub(r"[^A-Za-z0-9_]+", "_", name).strip("_")
+    text = re.sub(r"_+", "_", text)
+    if not text or not text[0].isalpha():
+        text = f"{fallback}_{text}" if text else fallback
+    if upper:
+        text = text.upper()
+    text = text[:max_len].rstrip("_")
+    if text.upper() in {r.upper() for r in reserved}:
+        text = text[: max_len - 2] + "_P"
+    return text
+
+
+def euler_deg(R: np.ndarray, seq: str) -> np.ndarray:
+    """(..., 3, 3) -> (..., 3) Euler angles in degrees (scipy's seq). At gimbal lock scipy warns and sets the third
+    angle to 0; the angles still give the same rotation, which is all a controller needs."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return Rotation.from_matrix(R).as_euler(seq, degrees=True)
+
+
+def chunks(count: int, size: int) -> list[range]:
+    """range(count) cut into consecutive ranges of at most size items (at least one range)."""
+    size = max(1, int(size))
+    return [range(a, min(a + size, count)) for a in range(0, max(count, 1), size)]
+
+
+def number(x: float, digits: int) -> str:
+    """Fixed-point text without '-0.000'."""
+    return f"{float(x) + 0.0:.{digits}f}".replace(f"-{0:.{digits}f}", f"{0:.{digits}f}")

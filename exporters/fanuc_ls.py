@@ -1,0 +1,144 @@
+"""Fanuc TP programs in ASCII form (.ls) for R-30iA/iB (robot-cell reference section 1.3).
+
+Each program has `/PROG`, `/ATTR`, `/MN` (numbered lines) and `/POS`. Positions are Cartesian in the user frame
+of their presentation (`UF : p + 1`; the frames' values, the part frame in the robot's world, are listed as
+comments at the top of the main program, to be taught as UFRAME[p + 1]) with the gun tool `UT : 1`, `CONFIG` from
+the IK branch ('F/N U/D T/B, turn1, turn4, turn6'), W, P, R degrees (fixed X, Y, Z) and the external axes E1
+(turntable degrees) and E2 (linear track mm) where the cell has them. Painting and approach moves are
+`L P[i] <v>mm/sec CNT<n>`, air moves `J P[i] <pct>% CNT<n>`, stop points `FINE`; the gun switches with `DO[n]=ON`
+/ `OFF` right after the FINE move that reaches the first or last sample of a stroke. Above `max_lines` motion
+lines the job is split into programs `<NAME>_1`, `<NAME>_2`, ... that the main program `<NAME>` CALLs in order.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ocmg.plugins import Exporter, Option, parse_bool
+
+from .cycle import AIR, PAINT, arm_branch, chunks, cycle_of, euler_deg, identifier, number, turns
+
+RESERVED = frozenset("""CALL END IF JMP LBL PAUSE ABORT WAIT SELECT ELSE FOR ENDFOR DO DI RO RI AO AI GO GI UO UI SO SI
+R PR P SKIP OFFSET TOOL_OFFSET PTH CNT FINE ON OFF AND OR NOT MOD DIV TIMER UFRAME UTOOL""".split())
+NAME_LEN = 36            # program names on R-30iB (older controllers: 8)
+DATE = "DATE 00-01-01  TIME 00:00:00"     # fixed: the same job always gives the same bytes
+
+
+def _cnt(value) -> int:
+    v = int(value)
+    if not 0 <= v <= 100:
+        raise ValueError(f"CNT is 0..100, got {value!r}")
+    return v
+
+
+def _count(value) -> int:
+    v = int(value)
+    if v < 20:
+        raise ValueError(f"must be >= 20, got {value!r}")
+    return v
+
+
+def _output(value) -> int:
+    v = int(value)
+    if v < 1:
+        raise ValueError(f"must be >= 1, got {value!r}")
+    return v
+
+
+OPTIONS = (
+    Option("cnt", 50, "CNT value (0..100) of blended moves", _cnt),
+    Option("max_lines", 5000, "most /MN lines of one program before the job is split", _count),
+    Option("output", None, "digital output DO[n] of the gun (default: the cell's tool.spray_output)", _output),
+    Option("joint_percent", 100, "speed of air (J) moves in percent", _output),
+    Option("comments", True, "comment lines at presentations and paths", parse_bool),
+)
+
+
+def _config(branch: np.ndarray, joints: np.ndarray) -> list[str]:
+    t = turns(joints[:, [0, 3, 5]])
+    flip = np.where(joints[:, 4] < 0, "F", "N")
+    up = np.where(branch[:, 1] == 0, "U", "D")
+    front = np.where(branch[:, 0] == 0, "T", "B")
+    return [f"'{f} {u} {b}, {a}, {d}, {e}'" for f, u, b, (a, d, e) in zip(flip, up, front, t.tolist())]
+
+
+def _header(name: str, comment: str, n_lines: int) -> list[str]:
+    return [f"/PROG  {name}", "/ATTR", "OWNER\t\t= MNEDITOR;", f"COMMENT\t\t= \"{comment[:16]}\";",
+            "PROG_SIZE\t= 0;", f"CREATE\t\t= {DATE};", f"MODIFIED\t= {DATE};", "FILE_NAME\t= ;", "VERSION\t\t= 0;",
+            f"LINE_COUNT\t= {n_lines};", "MEMORY_SIZE\t= 0;", "PROTECT\t\t= READ_WRITE;",
+            "TCD:  STACK_SIZE\t= 0,", "      TASK_PRIORITY\t= 50,", "      TIME_SLICE\t= 0,",
+            "      BUSY_LAMP_OFF\t= 0,", "      ABORT_REQUEST\t= 0,", "      PAUSE_REQUEST\t= 0;",
+            "DEFAULT_GROUP\t= 1,*,*,*,*;", "CONTROL_CODE\t= 00000000 00000000;"]
+
+
+def _program(name: str, body: list[str], positions: list[str]) -> bytes:
+    lines = _header(name, "ocmg", len(body)) + ["/MN"]
+    lines += [f"{k:4d}:  {b}" if not b.startswith(("L ", "J ")) else f"{k:4d}:{b}" for k, b in
+              enumerate(body, start=1)]
+    lines += ["/POS", *positions, "/END"]
+    return ("\n".join(lines) + "\n").encode()
+
+
+def fanuc_ls(program, options) -> dict[str, bytes]:
+    c = cycle_of(program)
+    cell = program.cell
+    name = identifier(program.part_name, NAME_LEN - 4, RESERVED, upper=True)
+    out = options["output"] or cell.tool.spray_output
+    config = _config(arm_branch(cell.robot, c.joints_deg), c.joints_deg)
+    wpr = euler_deg(c.rotations, "xyz")      # W about X, P about Y, R about Z
+    m = cell.motion
+    speed = {PAINT: m.paint_speed_mm_s, 1: m.approach_speed_mm_s}
+    ext = {"turntable_deg": ("E1", "deg"), "track_mm": ("E2", "mm")}
+
+    def position(k: int, i: int) -> str:
+        p, a = c.positions_mm[i], wpr[i]
+        extra = "".join(f",\n\t{ext[n][0]} = {number(v, 3)} {ext[n][1]}" for v, n in zip(c.extax[i], c.extax_names))
+        return (f"P[{k}]{{\n   GP1:\n\tUF : {int(c.presentation[i]) + 1}, UT : 1,\t\tCONFIG : {config[i]},\n"
+                f"\tX = {number(p[0], 3)} mm,\tY = {number(p[1], 3)} mm,\tZ = {number(p[2], 3)} mm,\n"
+                f"\tW = {number(a[0], 4)} deg,\tP = {number(a[1], 4)} deg,\tR = {number(a[2], 4)} deg{extra}\n}};")
+
+    # Lines per target: one motion, at most a comment, a DO, a WAIT and a UFRAME_NUM.
+    parts = chunks(len(c), max(1, (options["max_lines"] - 4) // 5))
+    programs: list[tuple[str, list[str], list[str]]] = []
+    for part_no, rng in enumerate(parts, start=1):
+        sub = name if len(parts) == 1 else f"{name}_{part_no}"
+        body, positions = ["UTOOL_NUM=1 ;"], []
+        frame = None
+        for k, i in enumerate(rng, start=1):
+            p = int(c.presentation[i])
+            if c.change[i] and options["comments"]:
+                body.append(f"! presentation {p} ;")
+            if c.gun_on[i] and options["comments"]:
+                body.append(f"! path {program.trajectory.path_id[c.sample[i]]} ;")
+            if frame != p:
+                body.append(f"UFRAME_NUM={p + 1} ;")
+                frame = p
+            term = "FINE" if c.stop[i] else f"CNT{options['cnt']}"
+            if c.move[i] == AIR:
+                body.append(f"J P[{k}] {options['joint_percent']}% {term} ;")
+            else:
+                body.append(f"L P[{k}] {number(speed[int(c.move[i])], 0)}mm/sec {term} ;")
+            if c.gun_on[i] or c.gun_off[i]:
+                body.append(f"DO[{out}]={'ON' if c.gun_on[i] else 'OFF'} ;")
+            if c.dwell_s[i] > 0:
+                body.append(f"WAIT {number(c.dwell_s[i], 2)}(sec) ;")
+            positions.append(position(k, i))
+        programs.append((sub, body, positions))
+
+    notes = []
+    a = euler_deg(c.tool[:3, :3], "xyz")
+    notes.append(f"! UTOOL[1] gun TCP: X {number(c.tool[0, 3], 3)} Y {number(c.tool[1, 3], 3)} "
+                 f"Z {number(c.tool[2, 3], 3)} W {number(a[0], 4)} P {number(a[1], 4)} R {number(a[2], 4)} ;")
+    for p, T in enumerate(c.part_to_base):
+        a = euler_deg(T[:3, :3], "xyz")
+        notes.append(f"! UFRAME[{p + 1}] part at presentation {p}: X {number(T[0, 3], 3)} Y {number(T[1, 3], 3)} "
+                     f"Z {number(T[2, 3], 3)} W {number(a[0], 4)} P {number(a[1], 4)} R {number(a[2], 4)} ;")
+    if len(programs) == 1:
+        sub, body, positions = programs[0]
+        return {f"{name}.ls": _program(name, notes + body, positions)}
+    files = {f"{sub}.ls": _program(sub, body, positions) for sub, body, positions in programs}
+    files[f"{name}.ls"] = _program(name, notes + [f"CALL {sub} ;" for sub, _, _ in programs], [])
+    return files
+
+
+exporter = Exporter("fanuc-ls", "Fanuc TP programs in ASCII (.ls): /MN with L P[i] mm/sec CNT, /POS with UF, UT, "
+                    "CONFIG; split above max_lines", fanuc_ls, (".ls",), OPTIONS)

@@ -1,0 +1,158 @@
+"""ABB RAPID (.mod) for IRC5/OmniCore (robot-cell reference section 1.1).
+
+One main module `<NAME>.mod` holds the gun's `tooldata`, one `wobjdata` per presentation (the part frame at that
+turntable index or station, fixed in the world), the `speeddata` and routine `main`, which calls the path routines
+in order. The targets (`robtarget`: position in the presentation's work object, quaternion, `confdata` from the IK
+branch, external axes: the turntable angle as eax_a and the linear track as eax_b where the cell has them) and the
+moves live in routines of at most `max_lines` lines each, one module file per routine (`<NAME>_1.mod`, ...).
+Painting moves are `MoveL`/`TriggL` with `zone` blending, stop points `fine`, air moves `MoveJ`; the gun switches
+path-synchronously with `TriggIO` (distance 0 from the end point of the move arriving at the first or last sample
+of a stroke) on the digital output `signal`.
+"""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ocmg.plugins import Exporter, Option, parse_bool
+
+from .cycle import AIR, PAINT, arm_branch, chunks, cycle_of, identifier, number
+
+# RAPID reserved words (RAPID Overview, "Reserved words"), compared case-insensitively.
+RESERVED = frozenset("""ALIAS AND BACKWARD CASE CONNECT CONST DEFAULT DIV DO ELSE ELSEIF ENDFOR ENDFUNC ENDIF ENDMODULE
+ENDPROC ENDRECORD ENDTEST ENDTRAP ENDWHILE ERROR EXIT FALSE FOR FROM FUNC GOTO IF INOUT LOCAL MOD MODULE NOSTEPIN NOT
+NOVIEW OR PERS PROC RAISE READONLY RECORD RETRY RETURN STEP SYSMODULE TEST THEN TO TRAP TRUE TRYNEXT UNDO VAR VIEWONLY
+WHILE WITH XOR""".split())
+NAME_LEN = 32            # RAPID identifiers: at most 32 characters
+UNUSED_AXIS = "9E+09"
+_ZONE = re.compile(r"^(fine|z\d+)$")
+_SPEED = re.compile(r"^v?(\d+(\.\d+)?)$")
+
+
+def _zone(value) -> str:
+    text = str(value).strip()
+    if not _ZONE.match(text):
+        raise ValueError(f"a zone is 'fine' or zN (z1, z10, ...), got {value!r}")
+    return text
+
+
+def _speed(value) -> float:
+    m = _SPEED.match(str(value).strip())
+    if not m or float(m.group(1)) <= 0:
+        raise ValueError(f"a speed is vN or N in mm/s (v250, 250), got {value!r}")
+    return float(m.group(1))
+
+
+def _signal(value) -> str:
+    text = str(value).strip()
+    if not re.match(r"^[A-Za-z][A-Za-z0-9_]{0,31}$", text):
+        raise ValueError(f"a signal name is a RAPID identifier, got {value!r}")
+    return text
+
+
+OPTIONS = (
+    Option("zone", "z10", "zonedata of the blended moves (fine or zN)", _zone),
+    Option("speed", None, "painting TCP speed, vN or N mm/s (default: the cell's paint speed)", _speed),
+    Option("signal", "doSpray", "digital output that drives the gun (as named in the I/O configuration)", _signal),
+    Option("max_lines", 5000, "most lines of one routine module before the program is split", int),
+    Option("mass_kg", 2.5, "gun mass for the tooldata load", float),
+    Option("comments", True, "comment lines at presentations and paths", parse_bool),
+)
+
+
+def _pose(p, R) -> str:
+    q = Rotation.from_matrix(R).as_quat()          # x, y, z, w
+    q = q if q[3] >= 0 else -q
+    return (f"[[{number(p[0], 3)},{number(p[1], 3)},{number(p[2], 3)}],"
+            f"[{number(q[3], 8)},{number(q[0], 8)},{number(q[1], 8)},{number(q[2], 8)}]]")
+
+
+def _extax(values, names) -> str:
+    eax = [UNUSED_AXIS] * 6
+    for v, name in zip(values, names):
+        eax[0 if name == "turntable_deg" else 1] = number(v, 3)
+    return "[" + ",".join(eax) + "]"
+
+
+def rapid(program, options) -> dict[str, bytes]:
+    c = cycle_of(program)
+    cell = program.cell
+    name = identifier(program.part_name, NAME_LEN - 4, RESERVED)     # room for the _NNN routine suffix
+    zone, signal = options["zone"], options["signal"]
+    paint_speed = options["speed"] or cell.motion.paint_speed_mm_s
+    branch = arm_branch(cell.robot, c.joints_deg)
+    quadrant = np.floor(c.joints_deg[:, [0, 3, 5]] / 90.0).astype(int)
+    cfx = 4 * branch[:, 0] + 2 * branch[:, 1] + (c.joints_deg[:, 4] < 0)
+    speeds = {0: "vPaint", 1: "vApproach", 2: "vAir"}
+    pres_count = len(c.part_to_base)
+
+    # Each routine: about 2 lines per target (declaration and move) plus a few; keep under max_lines.
+    per_routine = max(1, (int(options["max_lines"]) - 12) // 3)
+    parts = chunks(len(c), per_routine)
+    files: dict[str, bytes] = {}
+    routine_names = []
+    for k, rng in enumerate(parts, start=1):
+        rname = f"{name}_{k}"
+        routine_names.append(rname)
+        decl, body = [], []
+        uses_on = uses_off = False
+        for i in rng:
+            target = f"p{i}"
+            decl.append(f"  LOCAL CONST robtarget {target} := [{_pose(c.positions_mm[i], c.rotations[i])[1:-1]},"
+                        f"[{quadrant[i, 0]},{quadrant[i, 1]},{quadrant[i, 2]},{cfx[i]}],"
+                        f"{_extax(c.extax[i], c.extax_names)}];")
+            wobj = f"wPart{c.presentation[i]}"
+            if c.change[i] and options["comments"]:
+                body.append(f"    ! presentation {c.presentation[i]}: " + _presentation_text(cell, c, i))
+            if options["comments"] and c.gun_on[i]:
+                body.append(f"    ! path {program.trajectory.path_id[c.sample[i]]}")
+            z = "fine" if c.stop[i] else zone
+            sp = speeds[int(c.move[i])]
+            if c.gun_on[i] or c.gun_off[i]:
+                trig = "gunOn" if c.gun_on[i] else "gunOff"
+                uses_on |= bool(c.gun_on[i])
+                uses_off |= bool(c.gun_off[i])
+                body.append(f"    TriggL {target},{sp},{trig},{z},tGun\\WObj:={wobj};")
+            elif c.move[i] == AIR:
+                body.append(f"    MoveJ {target},{sp},{z},tGun\\WObj:={wobj};")
+            else:
+                body.append(f"    MoveL {target},{sp},{z},tGun\\WObj:={wobj};")
+            if c.dwell_s[i] > 0:
+                body.append(f"    WaitTime {number(c.dwell_s[i], 3)};")
+        trig_decl = ([f"  LOCAL VAR triggdata gunOn;"] if uses_on else []) + \
+                    ([f"  LOCAL VAR triggdata gunOff;"] if uses_off else [])
+        setup = ([f"    TriggIO gunOn,0\\DOp:={signal},1;"] if uses_on else []) + \
+                ([f"    TriggIO gunOff,0\\DOp:={signal},0;"] if uses_off else [])
+        lines = [f"MODULE {rname}", *decl, *trig_decl, "", f"  PROC {rname}()", *setup, *body, "  ENDPROC",
+                 "ENDMODULE"]
+        files[f"{rname}.mod"] = ("\n".join(lines) + "\n").encode()
+
+    tool = c.tool
+    lines = [f"MODULE {name}", f"  ! {program.part_name}: painting program written by ocmg ({len(c)} targets, "
+             f"{len(routine_names)} routine(s))",
+             f"  PERS tooldata tGun := [TRUE,{_pose(tool[:3, 3], tool[:3, :3])},"
+             f"[{number(options['mass_kg'], 2)},[0,0,100],[1,0,0,0],0,0,0]];"]
+    for p in range(pres_count):
+        lines.append(f"  PERS wobjdata wPart{p} := [FALSE,TRUE,\"\","
+                     f"{_pose(c.part_to_base[p][:3, 3], c.part_to_base[p][:3, :3])},[[0,0,0],[1,0,0,0]]];")
+    m = cell.motion
+    for var, v in (("vPaint", paint_speed), ("vApproach", m.approach_speed_mm_s), ("vAir", m.air_speed_mm_s)):
+        lines.append(f"  VAR speeddata {var} := [{number(v, 1)},500,5000,1000];")
+    lines += ["", "  PROC main()", *[f"    {r};" for r in routine_names], "  ENDPROC", "ENDMODULE"]
+    files[f"{name}.mod"] = ("\n".join(lines) + "\n").encode()
+    return files
+
+
+def _presentation_text(cell, c, i) -> str:
+    p = int(c.presentation[i])
+    if cell.presentation.kind == "turntable":
+        return f"turntable at {number(cell.presentation.angles_deg[p], 1)} deg (eax_a)"
+    if cell.presentation.kind == "stations":
+        return f"station {p + 1}"
+    return "fixed"
+
+
+exporter = Exporter("rapid", "ABB RAPID modules (.mod): tooldata, wobjdata per presentation, robtargets with "
+                    "confdata, MoveL/MoveJ/TriggL", rapid, (".mod",), OPTIONS)

@@ -1,0 +1,91 @@
+"""Universal Robots URScript (.script) (robot-cell reference section 1.4).
+
+One `def <name>():` program. It sets the gun TCP (`set_tcp`), declares each presentation's part frame as a pose
+variable, and moves through every target as `pose_trans(part_p, p[x, y, z, rx, ry, rz])`: metres and an axis-angle
+rotation vector in radians, in the part frame. Painting and approach moves are `movel` with the move's speed `v`
+(m/s), tool acceleration `a` and blend radius `r` (0 at stop points), air moves `movej` to the same kind of pose.
+The gun switches with `set_standard_digital_out(n, True|False)` after the stop at the first or last sample of a
+stroke (movel with r=0 returns when the robot is there). External axes do not exist in URScript: a turntable index
+or station change is a comment and the wait.
+"""
+from __future__ import annotations
+
+from scipy.spatial.transform import Rotation
+
+from ocmg.plugins import Exporter, Option, parse_bool
+
+from .cycle import AIR, PAINT, cycle_of, identifier, number
+
+RESERVED = frozenset("""and as assert break class continue def del elif else end except exec False finally for from
+global if import in is lambda local not or pass print raise return True try while with yield halt thread run join
+kill enter_critical exit_critical""".split())
+NAME_LEN = 63
+
+
+def _positive(value) -> float:
+    v = float(value)
+    if v <= 0:
+        raise ValueError(f"must be > 0, got {value!r}")
+    return v
+
+
+def _output(value) -> int:
+    v = int(value)
+    if not 0 <= v <= 7:
+        raise ValueError(f"a standard digital output is 0..7, got {value!r}")
+    return v
+
+
+OPTIONS = (
+    Option("blend_mm", 5.0, "blend radius r of blended moves (mm)", float),
+    Option("accel_m_s2", 1.2, "tool acceleration a of movel (m/s^2)", _positive),
+    Option("joint_speed_rad_s", 1.05, "joint speed v of movej (rad/s)", _positive),
+    Option("joint_accel_rad_s2", 1.4, "joint acceleration a of movej (rad/s^2)", _positive),
+    Option("output", None, "standard digital output of the gun, 0..7 (default: the cell's tool.spray_output)",
+           _output),
+    Option("comments", True, "comment lines at presentations and paths", parse_bool),
+)
+
+
+def _pose(p_mm, R) -> str:
+    r = Rotation.from_matrix(R).as_rotvec()
+    return (f"p[{number(p_mm[0] / 1000.0, 7)}, {number(p_mm[1] / 1000.0, 7)}, {number(p_mm[2] / 1000.0, 7)}, "
+            f"{number(r[0], 8)}, {number(r[1], 8)}, {number(r[2], 8)}]")
+
+
+def urscript(program, options) -> dict[str, bytes]:
+    c = cycle_of(program)
+    cell = program.cell
+    name = identifier(program.part_name, NAME_LEN, RESERVED).lower()
+    out = cell.tool.spray_output if options["output"] is None else options["output"]
+    m = cell.motion
+    speed = {PAINT: m.paint_speed_mm_s / 1000.0, 1: m.approach_speed_mm_s / 1000.0}
+    lines = [f"def {name}():", f"  # {program.part_name}: painting program written by ocmg ({len(c)} targets)",
+             f"  set_tcp({_pose(c.tool[:3, 3], c.tool[:3, :3])})"]
+    for p, T in enumerate(c.part_to_base):
+        lines.append(f"  part_{p} = {_pose(T[:3, 3], T[:3, :3])}")
+    blend = number(options["blend_mm"] / 1000.0, 4)
+    for i in range(len(c)):
+        p = int(c.presentation[i])
+        if c.change[i] and options["comments"]:
+            lines.append(f"  # presentation {p}")
+        if c.gun_on[i] and options["comments"]:
+            lines.append(f"  # path {program.trajectory.path_id[c.sample[i]]}")
+        r = "0" if c.stop[i] else blend
+        target = f"pose_trans(part_{p}, {_pose(c.positions_mm[i], c.rotations[i])})"
+        if c.move[i] == AIR:
+            lines.append(f"  movej({target}, a={number(options['joint_accel_rad_s2'], 3)}, "
+                         f"v={number(options['joint_speed_rad_s'], 3)}, r={r})")
+        else:
+            lines.append(f"  movel({target}, a={number(options['accel_m_s2'], 3)}, "
+                         f"v={number(speed[int(c.move[i])], 4)}, r={r})")
+        if c.gun_on[i] or c.gun_off[i]:
+            lines.append(f"  set_standard_digital_out({out}, {'True' if c.gun_on[i] else 'False'})")
+        if c.dwell_s[i] > 0:
+            lines.append(f"  sleep({number(c.dwell_s[i], 3)})")
+    lines.append("end")
+    return {f"{name}.script": ("\n".join(lines) + "\n").encode()}
+
+
+exporter = Exporter("urscript", "Universal Robots URScript (.script): movel/movej to p[...] poses in m and rotation "
+                    "vectors, blend r, set_standard_digital_out", urscript, (".script",), OPTIONS)
