@@ -10,6 +10,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from .ingest import MM_PER_UNIT, IngestConfig, find_part_files
+from .repair import RepairConfig
 from .simulate import SimConfig
 from .run import PartOutcome, RunSettings, file_sha256, run_batch
 
@@ -38,6 +39,13 @@ def _load_cell(path):
               help="Planner checkpoint from `ocmg train` (best.pt).")
 @click.option("--paths", "paths_dir", type=click.Path(exists=True, file_okay=False, path_type=Path),
               help="Use ready-made paths instead of a planner: <part file stem>.txt in the PaintNet format.")
+@click.option("--planner", type=click.Choice(["model", "raster", "paths"]), default=None,
+              help="model: --model; raster: the geometric planner (no model needed); paths: --paths "
+                   "[default: model with --model, paths with --paths].")
+@click.option("--repair/--no-repair", default=True, show_default=True,
+              help="Coverage-driven repair: paint what the first plan leaves uncovered, a few rounds at most.")
+@click.option("--coverage-target", type=click.FloatRange(0.0, 1.0, min_open=True), default=0.97, show_default=True,
+              help="Absolute coverage of the paintable exterior at which repair stops.")
 @click.option("--cell", type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="Cell config (TOML); default: the built-in cell (ABB IRB 52 and a 4-index turntable).")
 @click.option("--exporter", "exporters", multiple=True, metavar="NAME[:KEY=VALUE,...]",
@@ -49,12 +57,16 @@ def _load_cell(path):
 @click.option("--seed", default=0, show_default=True, help="Seed of the point sampling and the planner.")
 @click.option("--no-simulate", is_flag=True, help="Skip the paint-coverage simulation.")
 @click.option("--force", is_flag=True, help="Replace part folders that exist with other settings.")
-def run(inputs, out_dir, model, paths_dir, cell, exporters, units, jobs, seed, no_simulate, force):
+def run(inputs, out_dir, model, paths_dir, planner, repair, coverage_target, cell, exporters, units, jobs, seed, no_simulate, force):
     """Plan, check, time and export spray-painting programs for part files and folders of them."""
     console = Console()
-    if (model is None) == (paths_dir is None):
-        raise click.UsageError("give a planner with --model CKPT (train one with `ocmg train`), "
-                               "or ready-made paths with --paths DIR")
+    planner = planner or ("paths" if paths_dir is not None else "model")
+    given = {"model": model, "paths": paths_dir}
+    if planner == "raster" and (model or paths_dir):
+        raise click.UsageError("--planner raster plans from the part alone: drop --model and --paths")
+    if planner != "raster" and (given[planner] is None or given[{"model": "paths", "paths": "model"}[planner]]):
+        raise click.UsageError("give a planner with --model CKPT (train one with `ocmg train`), ready-made paths "
+                               "with --paths DIR, or --planner raster")
     files = find_part_files(inputs)
     if not files:
         raise click.UsageError(f"no part files found in {', '.join(map(str, inputs))}")
@@ -72,13 +84,15 @@ def run(inputs, out_dir, model, paths_dir, cell, exporters, units, jobs, seed, n
         raise click.ClickException(str(err))
     settings = RunSettings(
         cell=cell_config, model=str(model) if model else None, model_sha256=file_sha256(model) if model else None,
-        paths_dir=str(paths_dir) if paths_dir else None, exporters=export_plan, seed=seed,
+        paths_dir=str(paths_dir) if paths_dir else None, planner=planner,
+        repair=RepairConfig(target=coverage_target) if repair else None, exporters=export_plan, seed=seed,
         simulate=not no_simulate, ingest=IngestConfig(units=units),
         # A part on a turntable stands on it: its underside is not paintable and does not count against coverage.
         sim=SimConfig(floor=cell_config.presentation.kind == "turntable"))
-    planner = f"model {model}" if model else f"paths from {paths_dir}"
+    what = {"model": f"model {model}", "paths": f"paths from {paths_dir}", "raster": "raster (geometric)"}[planner]
+    what += f", repair to {100 * coverage_target:g} % coverage" if repair else ", no repair"
     console.print(f"ocmg run: {len(files)} part file(s) -> {escape(str(out_dir))}\n"
-                  f"  planner: {escape(planner)}\n  cell: {escape(cell_config.source)} "
+                  f"  planner: {escape(what)}\n  cell: {escape(cell_config.source)} "
                   f"(robot {escape(cell_config.robot.name)}, {cell_config.presentation.count} presentation(s))\n"
                   f"  exporters: {escape(', '.join(export_plan.names))}")
 

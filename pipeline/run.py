@@ -24,7 +24,9 @@ from .data.paintnet import read_trajectory
 from .export import ExportPlan, Program, export, plan_exports
 from .ingest import IngestConfig, IngestError, Part, ingest, safe_name
 from .paths import Paths
+from .raster import RasterConfig, plan_raster
 from .reach import reach
+from .repair import RepairConfig, repair
 from .retime import retime, verify
 from .robot.cell import CellConfig
 from .sample import sample_part
@@ -37,14 +39,17 @@ from .write import json_bytes, write_atomic, write_folder
 class RunSettings:
     """Everything that decides a part's outputs (their hash is the part's config_sha256).
 
-    model:      planner checkpoint (from `ocmg train`); or
-    paths_dir:  a folder of ready-made paths, `<part file stem>.txt` in the PaintNet format, planned elsewhere.
+    planner:    "model" (a checkpoint from `ocmg train`), "raster" (the geometric planner, ocmg.raster) or
+                "paths" (paths_dir: ready-made paths, `<part file stem>.txt` in the PaintNet format, planned
+                elsewhere); None: "paths" when paths_dir is given, else "model".
+    repair:     coverage-driven repair after the first plan is simulated (ocmg.repair); None: off.
     """
 
     cell: CellConfig
     model: str | None = None
     model_sha256: str | None = None
     paths_dir: str | None = None
+    planner: str | None = None
     exporters: ExportPlan = field(default_factory=plan_exports)  # chosen once per batch, with their options
     seed: int = 0
     simulate: bool = True
@@ -52,6 +57,8 @@ class RunSettings:
     concat: ConcatConfig = ConcatConfig()
     rdp: RdpConfig = RdpConfig()
     sim: SimConfig = SimConfig()
+    raster: RasterConfig = RasterConfig()
+    repair: RepairConfig | None = RepairConfig()
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -96,8 +103,14 @@ def _planner(checkpoint: str):
     return load_planner(checkpoint, device="cpu")
 
 
-def plan_paths(part: Part, settings: RunSettings) -> tuple[Paths, dict]:
-    """Part -> painting paths in the part frame (mm), from the planner or from ready-made paths."""
+def plan_paths(part: Part, settings: RunSettings, surface: PaintSurface | None = None) -> tuple[Paths, dict]:
+    """Part -> painting paths in the part frame (mm), from the planner or from ready-made paths. The raster planner
+    plans on `surface`, the part's paintable exterior."""
+    if settings.planner == "raster":
+        if surface is None:
+            raise ValueError("the raster planner needs the part's surface: give a mesh, not a point cloud")
+        return plan_raster(surface, settings.sim.gun, settings.sim.floor, settings.sim.pose_spacing_mm,
+                           settings.raster)
     if settings.paths_dir is not None:
         file = Path(settings.paths_dir) / f"{Path(part.source).stem}.txt"
         if not file.is_file():
@@ -108,6 +121,19 @@ def plan_paths(part: Part, settings: RunSettings) -> tuple[Paths, dict]:
     prediction = planner.predict(cloud.points_nu, cloud.normalization, settings.seed)
     result = concatenate(prediction, settings.concat)
     return result.paths, {"planner": "model", "concatenation": result.to_dict()}
+
+
+def paint_surface(part: Part, settings: RunSettings) -> tuple[PaintSurface | None, str]:
+    """The part's simulated surface, built once for the raster planner, the simulation and repair; None (and why)
+    for a scanned cloud, a part too large to simulate, or when nothing needs it."""
+    if part.mesh is None:
+        return None, "coverage not simulated: a scanned point cloud has no surface to paint"
+    if not settings.simulate and settings.planner != "raster":
+        return None, "coverage not simulated (--no-simulate)"
+    try:
+        return PaintSurface(part.mesh, settings.sim), ""
+    except ValueError as err:  # too large to simulate: the program is still worth having
+        return None, f"coverage not simulated: {err}"
 
 
 def process_part(source: str, name: str, settings: RunSettings, config_sha256: str) -> tuple[dict, dict]:
@@ -123,7 +149,9 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
 
     part = ingest(source, settings.ingest)
     lap("ingest")
-    planned, plan_info = plan_paths(part, settings)
+    surface, no_surface = paint_surface(part, settings)
+    lap("surface")
+    planned, plan_info = plan_paths(part, settings, surface)
     lap("plan")
     if planned.n_paths == 0:
         raise RuntimeError("the planner produced no paths")
@@ -135,18 +163,19 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
     trajectory = retime(simple, reached, settings.cell, part.mesh)
     problems = list(trajectory.problems) + verify(trajectory, settings.cell)
     lap("retime")
-    coverage = None
-    if settings.simulate and part.mesh is None:
-        problems.append("coverage not simulated: a scanned point cloud has no surface to paint")
+    coverage = repaired = None
+    if settings.simulate and surface is None:
+        problems.append(no_surface)
     elif settings.simulate:
-        try:
-            surface = PaintSurface(part.mesh, settings.sim)
-        except ValueError as err:  # too large to simulate: the program is still worth having
-            problems.append(f"coverage not simulated: {err}")
-        else:
-            coverage = simulate_trajectory(surface, trajectory.positions_mm, trajectory.approach,
-                                           trajectory.time_s, trajectory.spray, settings.sim)
+        coverage = simulate_trajectory(surface, trajectory.positions_mm, trajectory.approach,
+                                       trajectory.time_s, trajectory.spray, settings.sim)
         lap("simulate")
+    if coverage is not None and settings.repair is not None:
+        repaired = repair(surface, part.mesh, simple, reached, trajectory, tuple(problems), coverage, settings.cell,
+                          bounds, settings.sim, settings.rdp, settings.sim.gun, settings.repair, settings.raster)
+        simple, reached, trajectory, coverage = repaired.paths, repaired.reached, repaired.trajectory, repaired.coverage
+        problems = list(repaired.problems)
+        lap("repair")
     files = export(Program(name, trajectory, settings.cell, reached.part_to_base), settings.exporters)
     lap("export")
 
@@ -175,6 +204,7 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
         "model": ({"checkpoint": Path(settings.model).name, "sha256": settings.model_sha256} if settings.model
                   else plan_info["planner"]),
         "plan": plan_info,
+        "repair": None if repaired is None else repaired.log,
         "cell": settings.cell.source,
         "robot": settings.cell.robot.name,
         "config_sha256": config_sha256,

@@ -96,25 +96,26 @@ def sprayable_sides(surface: PaintSurface, standoff_mm: float, floor_z_mm: float
     return Sides(face[keep], normal[keep], approach[keep], tilt[keep])
 
 
-def find_regions(surface: PaintSurface, sides: Sides) -> list[np.ndarray]:
-    """Sweepable regions: arrays of side indices, largest area first.
-
-    Sides whose spray directions share a bin are linked when their faces share a corner point (the simulated mesh
-    is a triangle soup with T-junctions, so corners are matched by position, to 1 um): the bipartite graph of sides
-    and (corner, bin) nodes falls apart into the regions."""
-    if not len(sides.face):
+def corner_components(surface: PaintSurface, faces: np.ndarray, labels: np.ndarray) -> list[np.ndarray]:
+    """Connected groups of faces (indices into surface, (n,)) with equal labels (n,): faces are linked when they
+    share a corner point (the simulated mesh is a triangle soup with T-junctions, so corners are matched by position,
+    to 1 um). Returns arrays of positions into `faces`, largest area first."""
+    if not len(faces):
         return []
-    label = np.argmax(-sides.approach @ BINS.T, axis=1)
-    corners = np.asarray(surface.mesh.vertices, float)[np.asarray(surface.mesh.faces)[sides.face]]  # (S, 3, 3)
+    corners = np.asarray(surface.mesh.vertices, float)[np.asarray(surface.mesh.faces)[faces]]  # (n, 3, 3)
     key = np.round(corners.reshape(-1, 3) * 1e3).astype(np.int64)
-    key = np.concatenate([key, np.repeat(label, 3)[:, None]], axis=1)
+    key = np.concatenate([key, np.repeat(labels, 3)[:, None]], axis=1)
     _, node = np.unique(key, axis=0, return_inverse=True)
-    n = len(sides.face)
-    m = int(node.max()) + 1
+    n, m = len(faces), int(node.max()) + 1
     graph = coo_matrix((np.ones(3 * n), (np.repeat(np.arange(n), 3), n + node.ravel())), shape=(n + m, n + m))
-    _, comp = connected_components(graph, directed=False)
-    comp = comp[:n]
+    comp = connected_components(graph, directed=False)[1][:n]
     order = np.argsort(comp, kind="stable")
     groups = np.split(order, np.flatnonzero(np.diff(comp[order])) + 1)
-    area = surface.areas_mm2[sides.face]
+    area = surface.areas_mm2[faces]
     return sorted(groups, key=lambda g: -area[g].sum())
+
+
+def find_regions(surface: PaintSurface, sides: Sides) -> list[np.ndarray]:
+    """Sweepable regions: arrays of side indices, largest area first; sides whose spray directions share a bin and
+    whose faces share corners form one region."""
+    return corner_components(surface, sides.face, np.argmax(-sides.approach @ BINS.T, axis=1))

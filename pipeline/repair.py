@@ -1,0 +1,240 @@
+"""The `repair` stage: from simulated paint back to the plan. Uncovered faces of the paintable exterior are grouped
+into connected patches; each patch gets a spray direction from which the nozzle sees it (straight on first, then
+ever more tilted) and a short raster (a single pass where the patch is narrow); the new paths are reached, retimed
+and painted; a few rounds at most, until the coverage target holds or no patch has a direction left to try.
+
+A patch keeps a direction that left it uncovered or that the robot could not reach for less than `min_reachable`
+of its poses only for that round: the next round tries its next direction. Patches left uncovered at the end are
+reported with their area and why (no direction left that the robot reaches, or the round limit). The plan that comes
+out is the input plan plus the repair paths, reached, retimed and simulated as one program, so every exporter
+writes them like any other path.
+
+Plain functions over the stage values; reach and retime only through their public entry points.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Callable
+
+import numpy as np
+import trimesh
+
+from .paths import Paths
+from .raster import RasterConfig, face_set_paths, floor_z
+from .raster.passes import even_pitch_mm
+from .raster.regions import corner_components, nozzle_clear, perpendicular_basis
+from .reach import Reach, reach
+from .retime import Trajectory, retime, verify
+from .robot.cell import CellConfig
+from .simplify import RdpConfig, simplify
+from .simulate import (Coverage, GunConfig, PaintSurface, SimConfig, coverage_figures, paths_thickness,
+                       simulate_paths, simulate_trajectory)
+
+
+@dataclass(frozen=True)
+class RepairConfig:
+    """target: absolute coverage of the paintable exterior at which repair stops. rounds: at most this many.
+    max_patches: largest uncovered patches given a path per round. min_reachable: a repair path is kept when the
+    robot reaches at least this fraction of its poses. min_visible: a direction is tried for a patch when the nozzle
+    sees at least this fraction of the patch's area from it."""
+
+    target: float = 0.97
+    rounds: int = 3
+    max_patches: int = 40
+    min_reachable: float = 0.5
+    min_visible: float = 0.5
+
+    def __post_init__(self):
+        if not 0 < self.target <= 1:
+            raise ValueError(f"RepairConfig.target must be in (0, 1], got {self.target}")
+        if self.rounds < 1 or self.max_patches < 1:
+            raise ValueError("RepairConfig.rounds and max_patches must be >= 1")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Repaired:
+    """The plan after repair: paths (simplified, input paths first), their reach, trajectory, problems and
+    coverage, and `log`, the JSON-able account (coverage before/after, paths added, rounds, patches left)."""
+
+    paths: Paths
+    reached: Reach
+    trajectory: Trajectory
+    problems: tuple[str, ...]
+    coverage: Coverage
+    log: dict
+
+
+def uncovered_patches(surface: PaintSurface, coverage: Coverage) -> list[np.ndarray]:
+    """Connected patches of the uncovered exterior faces: arrays of face indices into surface, largest first."""
+    faces = np.asarray(coverage.uncovered_faces, int)
+    return [faces[g] for g in corner_components(surface, faces, np.zeros(len(faces), int))]
+
+
+def patch_directions(surface: PaintSurface, faces: np.ndarray, gun: GunConfig, floor_z_mm: float | None,
+                     tilts_deg: tuple[float, ...], azimuths: int, min_visible: float) -> list[np.ndarray]:
+    """Unit spray directions (3,) from which the nozzle, at its stand-off, sees at least min_visible of the patch's
+    area, best first: least tilt from the patch's mean normal, then most area seen. Both sides of a two-sided
+    surface are tried."""
+    area = surface.areas_mm2[faces]
+    centre = surface.centroids_mm[faces]
+    mean = (surface.normals[faces] * area[:, None]).sum(axis=0)
+    base = mean / np.linalg.norm(mean) if np.linalg.norm(mean) > 1e-9 else surface.normals[faces[0]]
+    options = []
+    for sign in ([1.0, -1.0] if surface.two_sided else [1.0]):
+        n = sign * base
+        e1, e2 = (x[0] for x in perpendicular_basis(n[None]))
+        for t in tilts_deg:
+            for k in range(1 if t == 0 else azimuths):
+                phi = 2 * math.pi * k / azimuths
+                lean = math.cos(phi) * e1 + math.sin(phi) * e2
+                d = -(math.cos(math.radians(t)) * n + math.sin(math.radians(t)) * lean)
+                seen = nozzle_clear(surface, centre, np.broadcast_to(d, centre.shape), gun.standoff_mm, floor_z_mm)
+                facing = (surface.normals[faces] @ -d) * sign > 0.1
+                share = float(area[seen & facing].sum() / area.sum())
+                if share >= min_visible:
+                    options.append((t, -share, len(options), d))
+    return [d for *_, d in sorted(options, key=lambda o: o[:3])]
+
+
+def patch_paths(surface: PaintSurface, faces: np.ndarray, direction: np.ndarray, gun: GunConfig, spacing_mm: float,
+                raster: RasterConfig) -> list[tuple[np.ndarray, np.ndarray]]:
+    """A short raster (one pass where the patch is narrower than the pitch) over the patch along one direction."""
+    normals = np.broadcast_to(-direction, (len(faces), 3))
+    approach = np.broadcast_to(direction, (len(faces), 3))
+    return face_set_paths(surface, faces, normals, approach, gun, even_pitch_mm(gun, raster.ripple), spacing_mm,
+                          raster)
+
+
+def concat_paths(*parts: Paths) -> Paths:
+    """Paths one after the other, ids renumbered."""
+    return Paths.from_list([p for part in parts for p in part])
+
+
+Painter = Callable[[Paths], tuple[Paths, np.ndarray]]  # candidate paths -> (paths kept, thickness (F,) they lay)
+
+
+def repair_rounds(surface: PaintSurface, coverage: Coverage, paint: Painter, sim: SimConfig, gun: GunConfig,
+                  config: RepairConfig = RepairConfig(), raster: RasterConfig = RasterConfig()):
+    """The repair loop over any way of painting candidate paths (through the cell, or as untimed poses).
+
+    Returns (added: [Paths kept per round], coverage after the rounds, rounds log, exhausted (F,) bool: faces whose
+    patch had no direction left)."""
+    fz = floor_z(surface, sim.floor)
+    tries = np.zeros(surface.n_faces, int)  # directions already tried for the patch holding each face
+    exhausted = np.zeros(surface.n_faces, bool)
+    thickness = coverage.thickness_um.copy()
+    current = coverage
+    added: list[Paths] = []
+    rounds = []
+    for r in range(config.rounds):
+        if current.absolute_coverage >= config.target:
+            break
+        pieces, n_patches = [], 0
+        for faces in uncovered_patches(surface, current):
+            if n_patches >= config.max_patches:
+                break
+            if exhausted[faces].all():
+                continue
+            options = patch_directions(surface, faces, gun, fz, raster.tilts_deg, raster.azimuths,
+                                       config.min_visible)
+            k = int(tries[faces].max())
+            if k >= len(options):
+                exhausted[faces] = True
+                continue
+            tries[faces] = k + 1
+            pieces += patch_paths(surface, faces, options[k], gun, sim.pose_spacing_mm, raster)
+            n_patches += 1
+        if not pieces:
+            break
+        kept, laid = paint(Paths.from_list(pieces))
+        rounds.append({"round": r + 1, "patches": n_patches, "paths_tried": len(pieces), "paths_kept": kept.n_paths})
+        if kept.n_paths == 0:
+            continue
+        thickness = thickness + laid
+        current = coverage_figures(surface, thickness, sim)
+        added.append(kept)
+        rounds[-1]["coverage"] = round(current.absolute_coverage, 4)
+    return added, current, rounds, exhausted
+
+
+def poses_painter(surface: PaintSurface, sim: SimConfig) -> Painter:
+    """Paint candidates as untimed poses (no robot): every path kept."""
+    return lambda candidates: (candidates, paths_thickness(surface, candidates, sim)[0])
+
+
+def cell_painter(surface: PaintSurface, mesh: trimesh.Trimesh, cell: CellConfig, bounds: np.ndarray,
+                 sim: SimConfig, rdp: RdpConfig, min_reachable: float) -> Painter:
+    """Paint candidates through the cell: simplified, reached (paths the robot reaches for less than min_reachable of
+    their poses dropped), retimed and simulated."""
+    def paint(candidates: Paths) -> tuple[Paths, np.ndarray]:
+        simple = simplify(candidates, rdp)
+        got = reach(simple, cell, bounds)
+        share = [got.reachable[got.path_slice(i)].mean() for i in range(simple.n_paths)]
+        kept = Paths.from_list([p for p, f in zip(simple, share) if f >= min_reachable])
+        if kept.n_paths == 0:
+            return kept, np.zeros(surface.n_faces)
+        if kept.n_paths < simple.n_paths:
+            got = reach(kept, cell, bounds)
+        timed = retime(kept, got, cell, mesh)
+        return kept, simulate_trajectory(surface, timed.positions_mm, timed.approach, timed.time_s, timed.spray,
+                                         sim).thickness_um
+    return paint
+
+
+def repair_poses(surface: PaintSurface, paths: Paths, sim: SimConfig, gun: GunConfig,
+                 config: RepairConfig = RepairConfig(), raster: RasterConfig = RasterConfig()) -> tuple[Paths, dict]:
+    """Repair of untimed poses alone (no robot, as `ocmg simulate` paints them): (paths plus repair paths, log)."""
+    before = simulate_paths(surface, paths, sim)
+    added, after, rounds, exhausted = repair_rounds(surface, before, poses_painter(surface, sim), sim, gun, config,
+                                                    raster)
+    final = simulate_paths(surface, concat_paths(paths, *added), sim) if added else before
+    return concat_paths(paths, *added), _log(surface, before, final, added, rounds, exhausted, config)
+
+
+def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: Reach, trajectory: Trajectory,
+           problems: tuple[str, ...], coverage: Coverage, cell: CellConfig, bounds: np.ndarray, sim: SimConfig,
+           rdp: RdpConfig, gun: GunConfig, config: RepairConfig = RepairConfig(),
+           raster: RasterConfig = RasterConfig()) -> Repaired:
+    """Repair rounds on top of a plan that was reached, timed and simulated: its (simplified) paths, their reach,
+    trajectory, problems and coverage on `surface` (simulated with sim and `gun`), for the cell with the part's
+    bounds (2, 3). Repair paths are simplified with rdp like any plan. The plan plus the repair paths is reached,
+    retimed and simulated once more as one program; without repair paths the plan comes back as it was."""
+    painter = cell_painter(surface, mesh, cell, bounds, sim, rdp, config.min_reachable)
+    added, _, rounds, exhausted = repair_rounds(surface, coverage, painter, sim, gun, config, raster)
+    if added:
+        paths = concat_paths(paths, *added)
+        reached = reach(paths, cell, bounds)
+        trajectory = retime(paths, reached, cell, mesh)
+        problems = tuple(trajectory.problems) + tuple(verify(trajectory, cell))
+        final = simulate_trajectory(surface, trajectory.positions_mm, trajectory.approach, trajectory.time_s,
+                                    trajectory.spray, sim)
+    else:
+        final = coverage
+    return Repaired(paths, reached, trajectory, tuple(problems), final,
+                    _log(surface, coverage, final, added, rounds, exhausted, config))
+
+
+def _log(surface, before: Coverage, after: Coverage, added: list[Paths], rounds: list, exhausted: np.ndarray,
+         config: RepairConfig) -> dict:
+    return {"target": config.target, "coverage_before": round(before.absolute_coverage, 4),
+            "coverage_after": round(after.absolute_coverage, 4), "paths_added": int(sum(p.n_paths for p in added)),
+            "rounds": rounds, "patches_left": _left(surface, after, exhausted, config)}
+
+
+def _left(surface: PaintSurface, coverage: Coverage, exhausted: np.ndarray, config: RepairConfig,
+          listed: int = 20) -> dict:
+    """The uncovered patches after repair: their count and total area, and the largest with area, centre and why."""
+    patches = uncovered_patches(surface, coverage)
+    rows = []
+    for faces in patches[:listed]:
+        why = "no direction reaches it (not visible at the stand-off, or the robot cannot reach it)" \
+            if exhausted[faces].any() else f"still uncovered after {config.rounds} round(s)"
+        rows.append({"area_mm2": round(float(surface.areas_mm2[faces].sum()), 1),
+                     "centre_mm": [round(float(x), 1) for x in surface.centroids_mm[faces].mean(axis=0)],
+                     "reason": why})
+    return {"count": len(patches), "area_mm2": round(float(sum(surface.areas_mm2[f].sum() for f in patches)), 1),
+            "largest": rows}
