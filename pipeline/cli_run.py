@@ -9,6 +9,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from .backends import KINDS, Backend, BackendError
 from .ingest import MM_PER_UNIT, IngestConfig, find_part_files
 from .repair import RepairConfig
 from .simulate import SimConfig
@@ -53,11 +54,17 @@ def _load_cell(path):
                    "waypoints-csv and paintnet-offline are always written.")
 @click.option("--units", type=click.Choice(sorted(MM_PER_UNIT)), help="Unit of the part files (default: read "
               "from the file or inferred from its size).")
-@click.option("--jobs", default=1, show_default=True, type=click.IntRange(1, 64), help="Parts processed at once.")
+@click.option("--jobs", default=1, show_default=True, type=click.IntRange(1, 64),
+              help="Parts processed at once by local worker processes (--backend local).")
+@click.option("--backend", default="local", show_default=True, type=click.Choice(KINDS),
+              help="local: --jobs worker processes on this machine; ray: Ray tasks (pip install 'ocmg[ray]').")
+@click.option("--address", metavar="ADDR", help="With --backend ray: the Ray cluster to use (auto, HOST:6379, "
+              "ray://HOST:10001); without it a local Ray uses this machine's cores.")
 @click.option("--seed", default=0, show_default=True, help="Seed of the point sampling and the planner.")
 @click.option("--no-simulate", is_flag=True, help="Skip the paint-coverage simulation.")
 @click.option("--force", is_flag=True, help="Replace part folders that exist with other settings.")
-def run(inputs, out_dir, model, paths_dir, planner, repair, coverage_target, cell, exporters, units, jobs, seed, no_simulate, force):
+def run(inputs, out_dir, model, paths_dir, planner, repair, coverage_target, cell, exporters, units, jobs, backend, address, seed, no_simulate,
+        force):
     """Plan, check, time and export spray-painting programs for part files and folders of them."""
     console = Console()
     planner = planner or ("paths" if paths_dir is not None else "model")
@@ -67,6 +74,19 @@ def run(inputs, out_dir, model, paths_dir, planner, repair, coverage_target, cel
     if planner != "raster" and (given[planner] is None or given[{"model": "paths", "paths": "model"}[planner]]):
         raise click.UsageError("give a planner with --model CKPT (train one with `ocmg train`), ready-made paths "
                                "with --paths DIR, or --planner raster")
+    if backend == "ray" and jobs != 1:
+        raise click.UsageError("--jobs is for --backend local; Ray uses the cluster's (or this machine's) CPUs")
+    try:
+        executor = Backend(backend, jobs=jobs, address=address)
+    except BackendError as err:
+        raise click.UsageError(str(err))
+    if backend == "ray":
+        from .backends.ray import import_ray
+
+        try:
+            import_ray()
+        except BackendError as err:
+            raise click.ClickException(str(err))
     files = find_part_files(inputs)
     if not files:
         raise click.UsageError(f"no part files found in {', '.join(map(str, inputs))}")
@@ -96,6 +116,7 @@ def run(inputs, out_dir, model, paths_dir, planner, repair, coverage_target, cel
                   f"(robot {escape(cell_config.robot.name)}, {cell_config.presentation.count} presentation(s))\n"
                   f"  exporters: {escape(', '.join(export_plan.names))}")
 
+    console.print(f"  workers: {escape(executor.describe())}")
     progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                         console=console, transient=True)
     task = progress.add_task("parts", total=len(files))
@@ -115,8 +136,14 @@ def run(inputs, out_dir, model, paths_dir, planner, repair, coverage_target, cel
         progress.console.print(f"[{style}]{o.status:8s}[/] {escape(o.name)}  {escape(detail)}"
                                + (f"  ({o.seconds:.1f} s)" if o.status == "done" else ""))
 
-    with progress:
-        outcomes = run_batch(files, out_dir, settings, jobs=jobs, force=force, on_part=on_part)
+    try:
+        with progress:
+            outcomes = run_batch(files, out_dir, settings, force=force, on_part=on_part, backend=executor)
+    except BackendError as err:
+        raise click.ClickException(str(err))
+    except OSError as err:  # the output folder or the manifest cannot be written: stop, keeping what is written
+        raise click.ClickException(f"cannot write to {err.filename or out_dir}: {err.strerror or err}; the part "
+                                   "folders already written are whole, run again to resume")
 
     table = Table(title="ocmg run summary")
     for col in ("part", "status", "paths", "length m", "cycle s", "coverage", "unreachable"):

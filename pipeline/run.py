@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Callable
@@ -19,6 +19,7 @@ from typing import Callable
 import numpy as np
 
 from . import __version__
+from .backends import Backend, Lost, run_calls
 from .concatenate import ConcatConfig, concatenate
 from .data.paintnet import read_trajectory
 from .export import ExportPlan, Program, export, plan_exports
@@ -227,19 +228,37 @@ def unreachable_runs(unreachable) -> list[dict]:
     return runs
 
 
-def _run_one(source: str, name: str, folder: str, settings: RunSettings, config_sha256: str,
-             force: bool) -> PartOutcome:
-    """Process one part and write its folder; never raises (a bad part must not stop the batch)."""
+def compute_part(source: str, name: str, settings: RunSettings,
+                 config_sha256: str) -> tuple[PartOutcome, dict[str, bytes]]:
+    """A worker's job: every stage for one part -> (outcome, {file name: bytes}); writes nothing and never raises (a
+    bad part must not stop the batch). The driver writes the folder."""
     start = time.perf_counter()
     try:
         summary, files = process_part(source, name, settings, config_sha256)
-        write_folder(Path(folder), files, replace=force)
         return PartOutcome(name, source, "done", files=sorted(files), config_sha256=config_sha256,
-                           summary=summary, seconds=time.perf_counter() - start)
+                           summary=summary, seconds=time.perf_counter() - start), files
     except Exception as err:  # reported per part; the batch goes on
         message = str(err) if isinstance(err, IngestError) else f"{source}: {type(err).__name__}: {err}"
         return PartOutcome(name, source, "failed", message=message, config_sha256=config_sha256,
-                           seconds=time.perf_counter() - start)
+                           seconds=time.perf_counter() - start), {}
+
+
+def _store(out_dir: Path, outcome: PartOutcome, files: dict[str, bytes], force: bool) -> PartOutcome:
+    """The driver moves a computed part's folder into place, whole; a folder it cannot write fails that part."""
+    if outcome.status != "done":
+        return outcome
+    try:
+        write_folder(out_dir / outcome.name, files, replace=force)
+    except OSError as err:
+        outcome = replace(outcome, status="failed", files=[], summary={},
+                          message=f"cannot write {out_dir / outcome.name}: {err.strerror or err}")
+    return outcome
+
+
+def _remove_stale_staging(out_dir: Path, name: str) -> None:
+    """Staging folders that a killed run left behind (never a part folder: those are renamed into place whole)."""
+    for stale in out_dir.glob(f".{name}.*.partial"):
+        shutil.rmtree(stale, ignore_errors=True)
 
 
 def assign_names(files: list[Path]) -> list[str]:
@@ -266,8 +285,10 @@ def _existing(folder: Path, config_sha256: str) -> str | None:
 
 def run_batch(files: list[Path], out_dir: Path, settings: RunSettings, jobs: int = 1, force: bool = False,
               on_start: Callable[[int], None] | None = None,
-              on_part: Callable[[PartOutcome], None] | None = None) -> list[PartOutcome]:
-    """Run every part, `jobs` at a time, calling on_part as each finishes; returns the outcomes in file order."""
+              on_part: Callable[[PartOutcome], None] | None = None,
+              backend: Backend | None = None) -> list[PartOutcome]:
+    """Run every part on the backend (default: `jobs` local worker processes), calling on_part as each finishes;
+    returns the outcomes in file order. Raises OSError when the output folder or the manifest cannot be written."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     names = assign_names(files)
@@ -301,23 +322,18 @@ def run_batch(files: list[Path], out_dir: Path, settings: RunSettings, jobs: int
         if on_part:
             on_part(outcome)
 
-    if jobs <= 1 or len(todo) <= 1:
-        for i, f, name, sha in todo:
-            finished(i, _run_one(f, name, str(out_dir / name), settings, sha, force))
-    else:
-        with ProcessPoolExecutor(max_workers=jobs, initializer=_limit_threads) as pool:
-            futures = {pool.submit(_run_one, f, name, str(out_dir / name), settings, sha, force): i
-                       for i, f, name, sha in todo}
-            for fut in as_completed(futures):
-                finished(futures[fut], fut.result())
+    calls = []
+    for i, f, name, sha in todo:
+        _remove_stale_staging(out_dir, name)
+        calls.append((f, name, settings, sha))
+    for k, result in run_calls(backend or Backend(jobs=jobs), compute_part, calls):
+        i, f, name, sha = todo[k]
+        if isinstance(result, Lost):
+            finished(i, PartOutcome(name, f, "failed", message=f"{f}: not computed: {result.message}",
+                                    config_sha256=sha))
+        else:
+            finished(i, _store(out_dir, *result, force))
     return [outcomes[i] for i in range(len(files))]
-
-
-def _limit_threads():
-    """Worker processes share the cores: one math thread each."""
-    import torch
-
-    torch.set_num_threads(1)
 
 
 def _write_manifest(out_dir: Path, names, files, outcomes: dict[int, PartOutcome]) -> None:
