@@ -126,7 +126,7 @@ def concatenate(prediction: Prediction, config: ConcatConfig = ConcatConfig()) -
             segs = segs[keep]
         chains, discarded = chain_segments(segs, config, strong)
         for chain in chains:
-            poses_nu = refine_chain(segs[chain], config)
+            poses_nu = refine_chain(segs[chain], config, sigma_nu)
             path_list.append(prediction.normalization.poses_to_mm(poses_nu))
             path_masks.append(int(mask_index))
         report.append(MaskReport(

@@ -51,6 +51,8 @@ class ConcatConfig:
     overlap_distance_nu:   a segment is cut after its first pose this close to the next segment's first pose.
     refinement:            "smooth": Akima resampling, 5x upsampling and Gaussian smoothing (reference 5.4);
                            "none": overlap removal only (the official `fast_concat`).
+    denoise_factor:        None, or smooth the chained poses over this many times the segments' estimated noise
+                           sigma (n.u. of path) before resampling (see refine.refine_chain).
     resample_distance_nu:  6-D spacing of the resampling walk.
     resample_step:         pose-index step at which the resampling walk evaluates the Akima interpolant.
     upsample_factor:       poses per resampled pose after upsampling.
@@ -62,7 +64,7 @@ class ConcatConfig:
 
     confidence_threshold: float = 0.5
     relabel: bool = True
-    link_noise_factor: float = 4.0
+    link_noise_factor: float = 6.0
     filter_redundant: bool = True
     filter_distance_nu: float = 0.1
     filter_noise_factor: float | None = 1.3
@@ -71,13 +73,14 @@ class ConcatConfig:
     cost: str = "chord"
     direction_weight: float = 1.5
     max_edge_cost: float = 0.2
-    strong_link_floor: float = 0.05
+    strong_link_floor: float = 0.025
     chaining: str = "assignment"
     branching: str = "fast"
     min_leftover_segments: int | None = 3
     splice_leftovers: bool = True
     overlap_distance_nu: float = 0.05
     refinement: str = "smooth"
+    denoise_factor: float | None = 4.0
     resample_distance_nu: float = 0.1
     resample_step: float = 0.1
     upsample_factor: int = 5
@@ -110,7 +113,7 @@ class ConcatConfig:
         return asdict(self)
 
 
-_REFERENCE = dict(relabel=False, filter_noise_factor=None, knn=5, chaining="branching")
+_REFERENCE = dict(relabel=False, filter_noise_factor=None, knn=5, chaining="branching", denoise_factor=None)
 PRESETS = {
     "default": ConcatConfig(),
     # the reference's graph (5.3) with the paper's cost equation, leftover chains spliced or kept (before issue 9)

@@ -46,27 +46,31 @@ def chain_segments(segments: np.ndarray, config: ConcatConfig = ConcatConfig(), 
     longest first (most segments). The first is the mask's path; the others are spliced into it where the link
     graph allows (`splice_leftovers`), and what fits nowhere becomes its own path when it has at least
     `min_leftover_segments` segments, else it is discarded (all of them when that is None, as the official code
-    does). strong_cost: for the assignment, the cost below which a link is as good as a true one (default
-    config.strong_link_floor); see assignment_chains.
+    does); with the assignment, only the segments held together by strong links (cost under strong_cost, default
+    config.strong_link_floor; see assignment_chains) count towards that minimum.
     """
     m = len(segments)
     if m == 0:
         return [], []
     src, dst, cost = link_costs(segments, config)
+    strong = np.inf
     if config.chaining == "assignment":
-        strong = config.strong_link_floor if strong_cost is None else strong_cost
-        pieces = assignment_chains(m, src, dst, cost, min(strong, config.max_edge_cost), config.max_edge_cost)
+        strong = min(config.strong_link_floor if strong_cost is None else strong_cost, config.max_edge_cost)
+        pieces = assignment_chains(m, src, dst, cost, strong, config.max_edge_cost)
     else:
         pieces = branching_chains(m, src, dst, cost, config.branching)
     kept, rest = pieces[:1], pieces[1:]
     minimum = config.min_leftover_segments
     if minimum is None:  # official: one chain per mask
         return kept, [sorted(c) for c in rest]
+    links = dict(zip(zip(src.tolist(), dst.tolist()), cost.tolist()))
     if config.splice_leftovers:
-        links = dict(zip(zip(src.tolist(), dst.tolist()), cost.tolist()))
         rest = _splice_pieces(kept, rest, links)
-    kept += [c for c in rest if len(c) >= minimum]
-    return kept, [sorted(c) for c in rest if len(c) < minimum]
+    # a leftover path needs `minimum` segments held together by strong links: stray segments of one mask that
+    # only weak links join (spurious predictions) are no path
+    support = [1 + sum(links.get((a, b), np.inf) < strong for a, b in zip(c[:-1], c[1:])) for c in rest]
+    kept += [c for c, n in zip(rest, support) if n >= minimum]
+    return kept, [sorted(c) for c, n in zip(rest, support) if n < minimum]
 
 
 def assignment_chains(n_nodes: int, src: np.ndarray, dst: np.ndarray, cost: np.ndarray, strong_cost: float,

@@ -8,18 +8,26 @@ from scipy.ndimage import gaussian_filter1d
 from .config import ConcatConfig
 
 
-def refine_chain(segments: np.ndarray, config: ConcatConfig = ConcatConfig()) -> np.ndarray:
+def refine_chain(segments: np.ndarray, config: ConcatConfig = ConcatConfig(), sigma_nu: float = 0.0) -> np.ndarray:
     """Ordered segments (c, lam, 6) -> poses (n, 6) of one path, in n.u. (reference 5.4).
 
     Each segment but the last is cut after its first pose within `overlap_distance_nu` of the next segment's
     first pose; then (refinement "smooth") the poses are resampled at `resample_distance_nu` along an Akima
-    interpolant, upsampled and Gaussian-smoothed. Exact consecutive repeats are dropped.
+    interpolant, upsampled and Gaussian-smoothed. Exact consecutive repeats are dropped. With the segments'
+    estimated noise sigma_nu > 0 and config.denoise_factor set, the poses are first Gaussian-smoothed over
+    denoise_factor * sigma_nu of path (the reference's resampling keeps one noisy pose in two and its smoothing
+    spans about one of those, so it averages almost no noise away).
     """
     lam = segments.shape[1]
     close = np.linalg.norm(segments[:-1] - segments[1:, :1], axis=2) < config.overlap_distance_nu
     n_keep = np.append(np.where(close.any(axis=1), close.argmax(axis=1) + 1, lam), lam)
     poses = _drop_repeats(segments[np.arange(lam)[None, :] < n_keep[:, None]])
     if config.refinement == "smooth" and len(poses) >= 2:
+        if config.denoise_factor is not None and sigma_nu > 0:
+            spacing = float(np.median(np.linalg.norm(np.diff(poses, axis=0), axis=1)))
+            width = config.denoise_factor * sigma_nu / max(spacing, 1e-9)  # in poses
+            if width > 0.1:
+                poses = _smooth(poses, width, config.smooth_ends)
         poses = _resample(poses, config.resample_distance_nu, config.resample_step)
         if len(poses) >= 2:
             f = config.upsample_factor
