@@ -18,6 +18,7 @@ COMMANDS = {  # name -> "module:click command", relative to this package
     "predict": ".learning.cli:predict",
     "simulate": ".sim_cli:simulate_cmd",
     "eval": ".sim_cli:eval_cmd",
+    "report": ".cli_report:report",
 }
 
 

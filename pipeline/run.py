@@ -31,6 +31,7 @@ from .repair import RepairConfig, repair
 from .retime import retime, verify
 from .robot.cell import CellConfig
 from .sample import sample_part
+from .report import part_report, report_data, write_index
 from .simplify import RdpConfig, simplify
 from .simulate import PaintSurface, SimConfig, simulate_trajectory
 from .write import json_bytes, write_atomic, write_folder
@@ -169,7 +170,8 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
         problems.append(no_surface)
     elif settings.simulate:
         coverage = simulate_trajectory(surface, trajectory.positions_mm, trajectory.approach,
-                                       trajectory.time_s, trajectory.spray, settings.sim)
+                                       trajectory.time_s, trajectory.spray, settings.sim,
+                                       groups=trajectory.presentation)
         lap("simulate")
     if coverage is not None and settings.repair is not None:
         repaired = repair(surface, part.mesh, simple, reached, trajectory, tuple(problems), coverage, settings.cell,
@@ -212,6 +214,10 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
         "ocmg_version": __version__,
         "seconds": timings,
     }
+    data = report_data(part, simple, reached, trajectory, coverage, settings.cell)
+    files["report.npz"] = data.to_bytes()
+    files["report.html"] = part_report(summary, data).encode()
+    lap("report")
     files["summary.json"] = json_bytes(summary)
     return summary, files
 
@@ -333,6 +339,7 @@ def run_batch(files: list[Path], out_dir: Path, settings: RunSettings, jobs: int
                                     config_sha256=sha))
         else:
             finished(i, _store(out_dir, *result, force))
+    write_index(out_dir)
     return [outcomes[i] for i in range(len(files))]
 
 

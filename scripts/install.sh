@@ -14,6 +14,13 @@ if ! ldconfig -p 2>/dev/null | grep -q libusb-1.0.so.0; then
   $SUDO apt-get install -y -qq libusb-1.0-0 >/dev/null
 fi
 
+# The report tests open the HTML pages in headless Chromium (driven through chromedriver).
+if [ -n "$extras" ] && ! { command -v chromium >/dev/null && command -v chromedriver >/dev/null; }; then
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq chromium chromium-driver >/dev/null
+fi
+
 PY=${PYTHON:-python3}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip

@@ -199,6 +199,38 @@ def test_config_round_trips_through_json():
     assert SimConfig.from_dict(json.loads(json.dumps(config.to_dict()))) == config
 
 
+def test_uniformity_is_the_exterior_share_within_20_percent_of_the_mean():
+    config = SimConfig(max_edge_mm=50.0)
+    surface = PaintSurface(plate(), config)
+    even = coverage_figures(surface, np.full(surface.n_faces, 30.0), config)
+    assert even.uniformity == pytest.approx(1.0) and even.figures()["uniformity"] == even.uniformity
+    # Half the top at 10 um, half at 50 um (mean 30): coverage alone calls it covered, uniformity sees it uneven.
+    top = surface.normals[:, 2] > 0.99
+    left = surface.centroids_mm[:, 0] < 0
+    th = np.where(left, 10.0, 50.0) * top
+    uneven = coverage_figures(surface, th, SimConfig(max_edge_mm=50.0, target_um=5.0))
+    ext_area = surface.areas_mm2[surface.exterior].sum()
+    assert uneven.absolute_coverage == pytest.approx(surface.areas_mm2[top].sum() / ext_area)
+    assert uneven.uniformity == 0.0
+
+
+def test_groups_split_the_film_by_presentation_and_add_up():
+    config = SimConfig(max_edge_mm=12.0)
+    surface = PaintSurface(plate(), config)
+    pos, app = straight_pass(step=5.0)
+    t, on = (pos[:, 0] - pos[0, 0]) / 250.0, np.ones(len(pos), bool)
+    whole = simulate_trajectory(surface, pos, app, t, on, config)
+    groups = (pos[:, 0] > 0).astype(int)  # the pass's second half is "presentation 1"
+    split = simulate_trajectory(surface, pos, app, t, on, config, groups=groups)
+    np.testing.assert_allclose(split.thickness_um, whole.thickness_um, rtol=1e-9, atol=1e-12)
+    assert split.n_rays == whole.n_rays
+    (g0, own0, cum0), (g1, own1, cum1) = split.coverage_by_group
+    assert (g0, g1) == (0, 1)
+    assert 0 < own0 < whole.absolute_coverage and 0 < own1 < whole.absolute_coverage and cum0 == own0
+    assert cum1 == pytest.approx(whole.absolute_coverage)
+    assert split.figures()["coverage_by_group"][1] == {"group": 1, "coverage": own1, "cumulative_coverage": cum1}
+
+
 def test_bad_inputs_raise_clear_errors():
     surface = PaintSurface(plate(), SimConfig(max_edge_mm=50.0))
     with pytest.raises(ValueError, match="must be"):

@@ -7,7 +7,9 @@ import numpy as np
 
 from ..paths import Paths
 from .config import SimConfig
-from .deposition import deposit_with_rays, paths_thickness, sample_timed
+from .deposition import deposit_with_rays, paths_thickness, timed_steps
+
+UNIFORMITY_BAND = 0.2  # film uniformity: the share of the exterior within +-20 % of the mean thickness
 from .surface import PaintSurface
 
 
@@ -47,7 +49,12 @@ class Coverage:
     target_um: absolute threshold used; absolute_coverage: area fraction of the paintable exterior with thickness
     >= target_um (and > 0). relative_coverage / reference_threshold_um: the paper's figure against a reference
     (None without one). mean/std/min/p5/p95: area-weighted statistics over the paintable exterior.
+    uniformity: area fraction of the paintable exterior whose thickness is within +-UNIFORMITY_BAND of the mean
+    (coverage cannot see a film that is uneven or far too thick).
     uncovered_faces (n,): exterior faces below target_um. n_rays: visibility rays cast for the deposition.
+    coverage_by_group: ((group, coverage, cumulative coverage), ...) in group order, when the trajectory was split
+    into groups (the presentations of the part): the absolute coverage, against the same target, of the paint laid
+    in that group alone and in it and all earlier groups; () without groups.
     """
 
     vertices_mm: np.ndarray
@@ -65,8 +72,10 @@ class Coverage:
     min_um: float
     p5_um: float
     p95_um: float
+    uniformity: float
     uncovered_faces: np.ndarray
     n_rays: int
+    coverage_by_group: tuple[tuple[int, float, float], ...] = ()
 
     def figures(self) -> dict:
         """The scalar figures plus the uncovered faces, JSON-able."""
@@ -80,18 +89,25 @@ class Coverage:
             "thickness_min_um": self.min_um,
             "thickness_p5_um": self.p5_um,
             "thickness_p95_um": self.p95_um,
+            "uniformity": self.uniformity,
             "n_faces": int(len(self.faces)),
             "exterior_area_mm2": float(self.face_areas_mm2[self.exterior].sum()),
             "uncovered_area_mm2": float(self.face_areas_mm2[self.uncovered_faces].sum()),
             "n_uncovered_faces": int(len(self.uncovered_faces)),
             "uncovered_faces": self.uncovered_faces.tolist(),
             "n_rays": self.n_rays,
+            "coverage_by_group": [{"group": g, "coverage": c, "cumulative_coverage": cum}
+                                  for g, c, cum in self.coverage_by_group],
         }
 
 
 def coverage_figures(surface: PaintSurface, thickness_um: np.ndarray, config: SimConfig = SimConfig(),
-                     reference_thickness_um: np.ndarray | None = None, n_rays: int = 0) -> Coverage:
-    """Coverage of a thickness field (F,) on `surface`, absolute and (with a reference field) relative."""
+                     reference_thickness_um: np.ndarray | None = None, n_rays: int = 0,
+                     group_thickness_um: dict[int, np.ndarray] | None = None) -> Coverage:
+    """Coverage of a thickness field (F,) on `surface`, absolute and (with a reference field) relative.
+
+    group_thickness_um: {group: (F,) thickness laid by that group}, summing to thickness_um, for coverage_by_group.
+    """
     th = np.asarray(thickness_um, float)
     if th.shape != (surface.n_faces,):
         raise ValueError(f"thickness has shape {th.shape}, expected ({surface.n_faces},)")
@@ -107,6 +123,10 @@ def coverage_figures(surface: PaintSurface, thickness_um: np.ndarray, config: Si
         target = config.target_fraction * float(np.average(v[painted], weights=w[painted])) if painted.any() else 0.0
     reached = (th >= target) & (th > 0)
     mean = float(np.average(v, weights=w))
+    by_group, cumulative = [], np.zeros_like(th)
+    for g, th_g in sorted((group_thickness_um or {}).items()):
+        cumulative = cumulative + th_g
+        by_group.append((int(g), _area_share(th_g[ext], target, w), _area_share(cumulative[ext], target, w)))
     rel, tau = (None, None)
     if reference_thickness_um is not None:
         rel, tau = relative_coverage(th, reference_thickness_um, config.reference_percentile)
@@ -117,16 +137,35 @@ def coverage_figures(surface: PaintSurface, thickness_um: np.ndarray, config: Si
         relative_coverage=rel, reference_threshold_um=tau,
         mean_um=mean, std_um=float(np.sqrt(np.average((v - mean) ** 2, weights=w))), min_um=float(v.min()),
         p5_um=_weighted_quantile(v, w, 0.05), p95_um=_weighted_quantile(v, w, 0.95),
-        uncovered_faces=np.flatnonzero(ext & ~reached), n_rays=int(n_rays))
+        uniformity=float(w[np.abs(v - mean) <= UNIFORMITY_BAND * mean].sum() / w.sum()) if mean > 0 else 0.0,
+        uncovered_faces=np.flatnonzero(ext & ~reached), n_rays=int(n_rays), coverage_by_group=tuple(by_group))
+
+
+def _area_share(thickness_um: np.ndarray, target_um: float, weights: np.ndarray) -> float:
+    """Area fraction (weights) of faces with thickness >= target_um and > 0."""
+    return float(weights[(thickness_um >= target_um) & (thickness_um > 0)].sum() / weights.sum())
 
 
 def simulate_trajectory(surface: PaintSurface, positions_mm: np.ndarray, approach: np.ndarray, time_s: np.ndarray,
                         spray: np.ndarray, config: SimConfig = SimConfig(),
-                        reference_thickness_um: np.ndarray | None = None) -> Coverage:
-    """Paint a timed trajectory (arrays as in sample_timed) and judge the coverage."""
-    pos, app, dwell, travel = sample_timed(positions_mm, approach, time_s, spray, config.time_step_s)
-    th, rays = deposit_with_rays(surface, pos, app, dwell, config.gun, travel, config.chunk_poses)
-    return coverage_figures(surface, th, config, reference_thickness_um, rays)
+                        reference_thickness_um: np.ndarray | None = None, groups: np.ndarray | None = None) -> Coverage:
+    """Paint a timed trajectory (arrays as in sample_timed) and judge the coverage.
+
+    groups: (T,) int per sample (e.g. the part's presentation); each painted interval belongs to the group of the
+    sample that starts it, and Coverage.coverage_by_group says what each group alone (and cumulatively) covers."""
+    pos, app, dwell, travel, interval = timed_steps(positions_mm, approach, time_s, spray, config.time_step_s)
+    if groups is None:
+        th, rays = deposit_with_rays(surface, pos, app, dwell, config.gun, travel, config.chunk_poses)
+        return coverage_figures(surface, th, config, reference_thickness_um, rays)
+    step_group = np.asarray(groups)[interval]
+    per_group, rays = {}, 0
+    for g in np.unique(step_group):
+        sel = step_group == g
+        per_group[int(g)], n = deposit_with_rays(surface, pos[sel], app[sel], dwell[sel], config.gun, travel[sel],
+                                                 config.chunk_poses)
+        rays += n
+    th = sum(per_group.values()) if per_group else np.zeros(surface.n_faces)
+    return coverage_figures(surface, th, config, reference_thickness_um, rays, per_group)
 
 
 def simulate_paths(surface: PaintSurface, paths: Paths, config: SimConfig = SimConfig(),

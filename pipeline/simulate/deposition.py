@@ -100,6 +100,12 @@ def sample_timed(positions_mm: np.ndarray, approach: np.ndarray, time_s: np.ndar
     into ceil(duration / time_step_s) equal steps evaluated at their mid-times (positions interpolated linearly,
     approach vectors linearly then renormalised). Returns (positions_mm, approach, dwell_s, travel) per step.
     """
+    return timed_steps(positions_mm, approach, time_s, spray, time_step_s)[:4]
+
+
+def timed_steps(positions_mm: np.ndarray, approach: np.ndarray, time_s: np.ndarray, spray: np.ndarray,
+                time_step_s: float) -> tuple[np.ndarray, ...]:
+    """sample_timed() plus, per step, the index k of the trajectory sample that starts its interval (S,)."""
     p = np.asarray(positions_mm, float)
     a = _unit(np.asarray(approach, float))
     t = np.asarray(time_s, float)
@@ -126,7 +132,7 @@ def sample_timed(positions_mm: np.ndarray, approach: np.ndarray, time_s: np.ndar
     flipped = np.linalg.norm(app, axis=1) < 1e-9
     app[flipped] = a[interval[flipped]]
     dwell = np.repeat(dt[painted] / steps, steps)
-    return pos, _unit(app), dwell, delta
+    return pos, _unit(app), dwell, delta, interval
 
 
 def _path_travel(paths: Paths) -> np.ndarray:

@@ -1,0 +1,124 @@
+"""`<part>/report.html`: one self-contained page per part, from its summary.json and report.npz."""
+from __future__ import annotations
+
+import numpy as np
+
+from . import figures as figs
+from .data import ReportData
+from .html import esc, figure_block, page
+
+
+def _figure(label: str, value: str, note: str = "", cls: str = "") -> str:
+    """One key figure. label and value are ours; note may hold escaped user text."""
+    return (f'<div class="figure"><div class="label">{esc(label)}</div>'
+            f'<div class="value {cls}">{esc(value)}</div>'
+            + (f'<div class="note">{note}</div>' if note else "") + "</div>")
+
+
+def _pct(x) -> str:
+    return "–" if x is None else f"{100 * x:.1f} %"
+
+
+def planner_text(summary: dict) -> str:
+    """The planner as one line: the checkpoint (name, sha256 prefix and ocmg version) or where the paths came from."""
+    model = summary.get("model")
+    if isinstance(model, dict):
+        sha = (model.get("sha256") or "")[:12]
+        return f"model {model.get('checkpoint', '?')} (sha256 {sha}…)"
+    return str(model or summary.get("plan", {}).get("planner", "?"))
+
+
+def key_figures(summary: dict) -> str:
+    """The grid of key figures at the top of the page."""
+    cf = summary.get("coverage_figures") or {}
+    cov = summary.get("coverage")
+    if cov is None:
+        coverage = _figure("coverage", "not simulated")
+    else:
+        rel = cf.get("relative_coverage")
+        note = (f"target {cf['target_um']:.1f} µm; {cf.get('n_uncovered_faces', 0)} faces "
+                f"({cf.get('uncovered_area_mm2', 0) / 100:.0f} cm²) below it")
+        if rel is not None:
+            note += f"; relative to the reference {_pct(rel)}"
+        coverage = _figure("coverage (absolute)", _pct(cov), esc(note), "good" if cov >= 0.95 else "warn")
+    items = [coverage]
+    if cf:
+        uni = cf.get("uniformity")
+        items.append(_figure("film uniformity", _pct(uni),
+                             esc(f"share of the paintable area within ±20 % of the mean "
+                                 f"{cf['thickness_mean_um']:.1f} µm (p5 {cf['thickness_p5_um']:.1f}, "
+                                 f"p95 {cf['thickness_p95_um']:.1f} µm)")))
+    reach_ok = summary.get("reachable")
+    n_un = summary.get("unreachable_poses", 0)
+    items += [
+        _figure("paths", f"{summary.get('n_paths', 0)}",
+                esc(f"{summary.get('n_poses', 0)} poses ({summary.get('n_poses_before_rdp', 0)} before RDP)")),
+        _figure("painted length", f"{summary.get('path_length_mm', 0) / 1000:.2f} m"),
+        _figure("spray time", f"{summary.get('spray_time_s', 0):.1f} s"),
+        _figure("cycle time", f"{summary.get('cycle_time_s', 0):.1f} s"),
+        _figure("reachability", "all poses reachable" if reach_ok else f"{n_un} unreachable poses",
+                esc(f"presentations used: {', '.join(map(str, summary.get('presentations_used', [])))}"),
+                "good" if reach_ok else "bad"),
+        _figure("planner", planner_text(summary)),
+        _figure("cell", str(summary.get("cell", "?")), esc(f"robot {summary.get('robot', '?')}")),
+        _figure("config hash", str(summary.get("config_sha256", ""))[:16],
+                esc(f"ocmg {summary.get('ocmg_version', '?')}")),
+        _figure("units", str(summary.get("units", "?")), esc(summary.get("units_reason", ""))),
+        _figure("problems", str(len(summary.get("problems", []))), cls="warn" if summary.get("problems") else "good"),
+    ]
+    return '<div class="figures">' + "".join(items) + "</div>"
+
+
+def _paths_table(data: ReportData) -> str:
+    """Per path: its presentation, poses, length and unreachable poses."""
+    if not len(data.path_poses):
+        return "<p>No paths.</p>"
+    bad = np.bincount(data.unreachable_path, minlength=len(data.path_poses)) if len(data.unreachable_path) else \
+        np.zeros(len(data.path_poses), int)
+    rows = "".join(
+        f"<tr><td class='num'>{p}</td>"
+        f"<td>{esc(figs.presentation_label(data, int(k)) if k >= 0 else 'not painted')}</td>"
+        f"<td class='num'>{n}</td><td class='num'>{length / 1000:.2f}</td>"
+        f"<td class='num{' bad' if b else ''}'>{b}</td></tr>"
+        for p, (k, n, length, b) in enumerate(zip(data.path_presentation, data.path_poses, data.path_length_mm, bad)))
+    return ("<table><thead><tr><th class='num'>path</th><th>presentation</th><th class='num'>poses</th>"
+            "<th class='num'>length m</th><th class='num'>unreachable</th></tr></thead>"
+            f"<tbody>{rows}</tbody></table>")
+
+
+def part_report(summary: dict, data: ReportData) -> str:
+    """The whole page of one part, as text."""
+    name = esc(summary.get("part", "?"))
+    cf = summary.get("coverage_figures") or {}
+    problems = summary.get("problems", [])
+    problem_list = ("<ul class='problems'>" + "".join(f"<li>{esc(p)}</li>" for p in problems) + "</ul>"
+                    if problems else "<p class='good'>None.</p>")
+    plots = []
+    if data.simulated and len(data.histogram_area_mm2):
+        plots.append(("Film thickness", figure_block(figs.thickness_histogram(data, cf), "plot-thickness")))
+    coverage_plot = figs.presentation_coverage_plot(data, cf)
+    if coverage_plot is not None:
+        plots.append(("Coverage per presentation", figure_block(coverage_plot, "plot-presentations")))
+    plots.append(("TCP speed", figure_block(figs.speed_plot(data), "plot-speed")))
+    plot_html = "".join(f"<section><h2>{esc(t)}</h2>{b}</section>" for t, b in plots)
+    ingest_log = "".join(f"<li>{esc(line)}</li>" for line in summary.get("ingest_log", []))
+    timings = ", ".join(f"{esc(k)} {v:.1f} s" for k, v in (summary.get("seconds") or {}).items())
+    body = f"""
+<h1>{name}</h1>
+<p class="sub">{esc(summary.get("source", ""))}</p>
+{key_figures(summary)}
+<h2>Part, film and paths</h2>
+<p class="hint">Drag to turn, scroll to zoom. Click a legend entry to show or hide a layer; click a presentation's
+title to toggle all its paths. Cones point along each path; dashed lines are spray-off moves.</p>
+{figure_block(figs.view_3d(data, cf.get("target_um")), "view-3d")}
+<div class="plots">{plot_html}</div>
+<section><h2>Joint angles</h2>{figure_block(figs.joints_plot(data), "plot-joints")}</section>
+<h2>Problems</h2>
+{problem_list}
+<h2>Paths</h2>
+{_paths_table(data)}
+<h2>Ingest</h2>
+<ul>{ingest_log}</ul>
+<p class="hint">Stage times: {timings}</p>
+"""
+    return page(f"{name} · ocmg report", body, with_plotly=True)
