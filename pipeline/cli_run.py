@@ -107,8 +107,8 @@ def run(inputs, out_dir, model, paths_dir, planner, repair, coverage_target, cel
         paths_dir=str(paths_dir) if paths_dir else None, planner=planner,
         repair=RepairConfig(target=coverage_target) if repair else None, exporters=export_plan, seed=seed,
         simulate=not no_simulate, ingest=IngestConfig(units=units),
-        # A part on a turntable stands on it: its underside is not paintable and does not count against coverage.
-        sim=SimConfig(floor=cell_config.presentation.kind == "turntable"))
+        # The cell's gun, and the underside left out unless the part hangs (CellConfig.sim_config).
+        sim=cell_config.sim_config(SimConfig()))
     what = {"model": f"model {model}", "paths": f"paths from {paths_dir}", "raster": "raster (geometric)"}[planner]
     what += f", repair to {100 * coverage_target:g} % coverage" if repair else ", no repair"
     console.print(f"ocmg run: {len(files)} part file(s) -> {escape(str(out_dir))}\n"
@@ -128,6 +128,10 @@ def run(inputs, out_dir, model, paths_dir, planner, repair, coverage_target, cel
             cov = "-" if s.get("coverage") is None else f"{100 * s['coverage']:.1f}%"
             detail = (f"{s['n_paths']} paths, {s['path_length_mm'] / 1000:.1f} m, cycle {s['cycle_time_s']:.0f} s, "
                       f"coverage {cov}, unreachable poses {s['unreachable_poses']}")
+            pl = s.get("placement") or {}
+            if pl.get("mode") == "auto":
+                detail += (f"; placed {pl['distance_mm']:.0f} mm out, {pl['height_mm']:.0f} mm up, "
+                           f"turned {pl['yaw_deg']:.0f} deg")
             if s.get("problems"):
                 detail += f"; {len(s['problems'])} problem(s) listed in summary.json"
         else:

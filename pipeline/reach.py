@@ -1,14 +1,18 @@
-"""The `reach` stage: spray poses in the part frame -> joint solutions of the cell's robot, one presentation per path.
+"""The `reach` stage: spray poses in the part frame -> joint solutions of the cell's robot, split into pieces that
+each run from one presentation of the part (turntable index or station).
 
 Each path is first densified (every <= grid_mm and 5 deg, each pose kept as one sample), so that what the robot does
-between far-apart poses (after RDP) is checked too. For every sample, every presentation of the part, every sampled
-gun roll about the spray axis and all 8 OPW branches, one vectorised IK call gives the candidate joint vectors. A
-candidate is valid when it exists, fits the joint limits (adding +-360 deg where a joint's range allows) and keeps
-|J5| away from the wrist singularity. Per path and presentation a dynamic programme over the (roll, branch) states
-picks the sequence with the least joint motion (squared joint steps in seconds at full joint speed, plus a small
-preference for postures near the robot's home posture); per path the presentation with the most reachable poses
-wins, ties going to the least joint motion. Unreachable poses are kept in place (NaN joints) and listed with a
-reason; moves between reachable poses that cannot be made continuously are listed too.
+between far-apart poses (after RDP) is checked too. With placement "auto" the part's placement is chosen first
+(robot.placement). Then for every sample, every presentation, every sampled gun roll about the spray axis and all 8
+OPW branches, one vectorised IK search (robot.ik.candidates) gives the candidate joint vectors within limits and away
+from the wrist singularity; with a linear track the robot base follows the gun along the rail (TrackConfig.follow).
+Per path and presentation a dynamic programme over the (roll, branch) states picks the sequence with the least joint
+motion (squared joint steps in seconds at full joint speed, plus a small preference for postures near home). With the
+part mesh, the robot body (robot.body: gun, wrist, forearm, upper arm) is checked at the chosen states; states that
+hit the part are dropped and the programme rerun. A second programme over the presentations then cuts each path into
+pieces: it leaves as few samples unreached as any presentation allows, then uses as few cuts as it can. Pieces
+overlap by overlap_mm at each cut so the paint blends. Only samples no presentation reaches are unreachable; each
+unreachable pose is listed with the reason (IK, joint limit, wrist singularity, or the robot link hitting the part).
 
 TCP frame: z = spray direction (the Paths approach vector, nozzle -> surface); x is transported along each path
 with the least rotation from an initial "up" guess, then turned by the chosen roll.
@@ -21,10 +25,12 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .paths import Paths
-from .robot.cell import CellConfig
-from .robot.opw import inverse, inverse_about_axis, rot_z
+from .robot.body import LINKS, body_hits
+from .robot.cell import CellConfig, Placement
+from .robot.ik import REACHABLE, candidates, nearest, reason_text
+from .robot.opw import rot_z
+from .robot.placement import choose_placement
 
-_CHUNK = 60_000  # IK poses (pose x roll) per call, bounds memory to ~25 MB of solutions
 # Per-pose cost (s^2, the unit of the joint-motion cost) per unit of posture distance from home (see _posture):
 # enough to prefer the usual elbow-up posture over folded ones along a path, while a roll or branch change
 # (~0.03 s^2) still needs tens of poses of clearly better posture to pay off.
@@ -34,33 +40,54 @@ LIMIT_WEIGHT = 10.0    # a joint at its limit counts like 10 half-ranges away fr
 ROT_STEP_DEG = 5.0     # orientation step of the densified motion
 MAX_STEP_DEG = 30.0    # a larger joint step between neighbouring dense samples is a configuration change
 ROLL_RAMP_DEG = 5.0    # a roll change is spread over neighbouring samples at this much per sample
+MISS_COST = 1000.0     # presentation programme: an unreached sample costs this many cuts
+COLLISION = 9          # reason code: the robot body hits the part (robot.ik codes are 0..8)
+
+
+@dataclass(frozen=True)
+class Piece:
+    """A stretch of one path painted from one presentation: dense sample indices (m,) into the Reach dense arrays
+    (consecutive), joints (m, 6) deg, track positions (m,) mm, gun roll (m,) deg."""
+
+    path: int
+    presentation: int
+    dense: np.ndarray
+    joints_deg: np.ndarray
+    track_mm: np.ndarray
+    roll_deg: np.ndarray
 
 
 @dataclass(frozen=True)
 class Reach:
     """Joint solutions for every pose of a Paths value (same pose order), and for the densified motion between them.
 
-    presentation:  (n_paths,) int index of the presentation chosen per path.
-    part_to_base:  (n_presentations, 4, 4) part -> robot base transform of each presentation (mm).
-    joints_deg:    (P, 6) controller joint angles, continuous along each path; NaN where unreachable.
+    presentation:  (P,) int presentation each pose is painted from (-1 where unreachable).
+    part_to_base:  (n_presentations, 4, 4) part -> cell frame (robot base at track 0) of each presentation (mm).
+    placement:     the chosen Placement (placement "auto"), None for a fixed placement.
+    placement_share: share of the path samples reached in the placement search (1.0 for a fixed placement).
+    joints_deg:    (P, 6) controller joint angles, continuous along each piece; NaN where unreachable.
+    track_mm:      (P,) robot position on its linear track (zeros without one).
     reachable:     (P,) bool.
     roll_deg:      (P,) chosen gun roll about the spray axis (relative to the transported reference x axis).
     tcp_rotation:  (P, 3, 3) chosen TCP orientation in the part frame (columns x, y, z; z = approach).
     path_ids:      (P,) as in the Paths value.
-    reachable_counts: (n_paths, n_presentations) reachable poses of each path under each presentation.
+    reachable_counts: (n_paths, n_presentations) poses of each path each presentation reaches.
     unreachable:   ((path, index_in_path, reason), ...) for every pose with reachable False.
-    broken_moves:  ((path, index_in_path, reason), ...) for moves from a reachable pose to the next reachable pose of
-                   the path that the robot cannot make continuously (a point between them is unreachable, or the
-                   robot would have to change configuration); the stroke is split there.
+    broken_moves:  ((path, index_in_path, reason), ...) where a piece ends because the robot would have to change
+                   configuration (or unwind a joint) between two reachable samples.
+    pieces:        the painting pieces, in path order (a path cut across presentations has several).
     dense_*:       (D, ...) the same motion sampled every <= grid_mm and <= 5 deg (each pose is one of the samples):
                    dense_pose_index (D,) pose at or before the sample, dense_is_pose (D,), dense_path_ids (D,),
                    dense_positions_mm (D, 3) and dense_tcp_rotation (D, 3, 3) in the part frame, dense_joints_deg
-                   (D, 6) (NaN where unreachable), dense_reachable (D,). Retiming follows these.
+                   (D, 6) (NaN where unreachable), dense_reachable (D,), dense_presentation (D,).
     """
 
     presentation: np.ndarray
     part_to_base: np.ndarray
+    placement: Placement | None
+    placement_share: float
     joints_deg: np.ndarray
+    track_mm: np.ndarray
     reachable: np.ndarray
     roll_deg: np.ndarray
     tcp_rotation: np.ndarray
@@ -68,6 +95,7 @@ class Reach:
     reachable_counts: np.ndarray
     unreachable: tuple[tuple[int, int, str], ...]
     broken_moves: tuple[tuple[int, int, str], ...]
+    pieces: tuple[Piece, ...]
     dense_pose_index: np.ndarray
     dense_is_pose: np.ndarray
     dense_path_ids: np.ndarray
@@ -75,6 +103,7 @@ class Reach:
     dense_tcp_rotation: np.ndarray
     dense_joints_deg: np.ndarray
     dense_reachable: np.ndarray
+    dense_presentation: np.ndarray
 
     def path_slice(self, path: int) -> slice:
         """The poses of one path as a slice into the (P, ...) arrays."""
@@ -85,6 +114,17 @@ class Reach:
         """The dense samples of one path as a slice into the (D, ...) arrays."""
         idx = np.flatnonzero(self.dense_path_ids == path)
         return slice(int(idx[0]), int(idx[-1]) + 1)
+
+    def placement_dict(self, cell: CellConfig) -> dict:
+        """The placement for the summary: how it was decided and the pose of the part at presentation 0."""
+        T = self.part_to_base[0]
+        angles = Rotation.from_matrix(T[:3, :3]).as_euler("xyz", degrees=True)
+        d = {"mode": cell.placement, "position_mm": [round(float(v), 1) for v in T[:3, 3]],
+             "rotation_deg": [round(float(v), 2) + 0.0 for v in angles]}
+        if self.placement is not None:
+            d |= {"distance_mm": round(self.placement.distance_mm, 1), "height_mm": round(self.placement.height_mm, 1),
+                  "yaw_deg": round(self.placement.yaw_deg, 1), "reachable_share": round(self.placement_share, 4)}
+        return d
 
 
 def densify(positions_mm: np.ndarray, rotations: np.ndarray, groups: np.ndarray, grid_mm: float):
@@ -142,54 +182,6 @@ def wrapping_joints(cell: CellConfig) -> np.ndarray:
     return (lim[:, 1] - lim[:, 0]) > 360.0
 
 
-def fit_limits(joints_deg: np.ndarray, limits_deg: np.ndarray) -> np.ndarray:
-    """Angles in [-180, 180] (..., 6) -> the same angle, or it +- 360, that lies within [min, max] (the one
-    nearest 0); NaN where none does."""
-    lo, hi = limits_deg[:, 0], limits_deg[:, 1]
-    out = np.where((joints_deg >= lo) & (joints_deg <= hi), joints_deg, np.nan)
-    for j in np.flatnonzero((lo < -180.0) | (hi > 180.0)):                  # only these can use +-360
-        q, o = joints_deg[..., j], out[..., j]                              # o is a view into out
-        for turns in (360.0, -360.0):
-            cand = q + turns
-            fits = np.isnan(o) & (cand >= lo[j]) & (cand <= hi[j])
-            o[fits] = cand[fits]
-    return out
-
-
-def _candidates(cell: CellConfig, tcp_base: np.ndarray, rolls: np.ndarray):
-    """IK over poses x rolls x branches for one presentation.
-
-    Returns joints (n, S, 6) float32 within limits (NaN where invalid), valid (n, S) and reason codes (n,):
-    0 reachable, 1 out of reach, 2 + j joint j limit, 8 wrist singularity. S = K rolls * 8 branches.
-    """
-    n, K = len(tcp_base), len(rolls)
-    lim = cell.robot.limits_deg
-    thr = cell.reach.wrist_singularity_deg
-    joints = np.full((n, K * 8, 6), np.nan, np.float32)
-    reason = np.ones(n, np.int8)
-    # Skip poses no branch can reach: the wrist centre sits a fixed distance from the TCP whatever the roll, and
-    # must lie within c2 + |forearm| of the shoulder circle (radius a1 at height c1).
-    rob = cell.robot
-    to_wrist = np.linalg.norm((np.linalg.inv(cell.flange_to_tcp()) @ [0.0, 0.0, -rob.c4, 1.0])[:3])
-    p = tcp_base[:, :3, 3]
-    shoulder_gap = np.hypot(np.hypot(p[:, 0], p[:, 1]) - rob.a1, p[:, 2] - rob.c1)
-    maybe = np.flatnonzero(shoulder_gap - to_wrist <= rob.reach_mm + abs(rob.b) + 1.0)
-    step = max(1, _CHUNK // K)
-    for a0 in range(0, len(maybe), step):
-        sel = maybe[a0:a0 + step]
-        raw = np.degrees(inverse_about_axis(cell.robot, tcp_base[sel], cell.flange_to_tcp(), rolls, np.float32))
-        raw = raw.reshape(len(sel), K * 8, 6)
-        exists = ~np.isnan(raw).any(-1)
-        fitted = fit_limits(raw, lim)
-        in_lim = exists & ~np.isnan(fitted).any(-1)
-        valid = in_lim & (np.abs(fitted[..., 4]) >= thr)
-        joints[sel] = np.where(valid[..., None], fitted, np.nan)
-        violated = (exists[..., None] & np.isnan(fitted)).sum(1)             # (m, 6) counts per joint
-        r = np.where(~exists.any(1), 1, np.where(~in_lim.any(1), 2 + violated.argmax(1), 8))
-        reason[sel] = np.where(valid.any(1), 0, r)
-    return joints, ~np.isnan(joints[..., 0]), reason
-
-
 def _features(joints: np.ndarray, weights: np.ndarray, wrap: np.ndarray) -> np.ndarray:
     """(..., 6) deg -> (..., F) with squared feature distance ~ sum_j (w_j dq_j)^2; wrapping joints embedded as
     (cos, sin) so +-360 representations coincide."""
@@ -239,16 +231,15 @@ def _unwrap_path(joints: np.ndarray, ok: np.ndarray, limits: np.ndarray, wrap: n
     return out
 
 
-def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = None) -> Reach:
+def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = None, mesh=None) -> Reach:
     """Solve every pose of `paths` (part frame) on the cell's robot, and the densified motion between them.
 
-    part_bounds_mm: (2, 3) part bounding box for automatic placement; default: the bounding box of the poses.
+    part_bounds_mm: (2, 3) part bounding box for the placement; default: the bounding box of the poses.
+    mesh: the part (trimesh, part frame, mm) for the robot-body check; None skips it.
     """
     n_poses = len(paths.path_ids)
     bounds = (np.asarray(part_bounds_mm, float) if part_bounds_mm is not None else
               np.stack([paths.positions_mm.min(0), paths.positions_mm.max(0)]) if n_poses else np.zeros((2, 3)))
-    part_to_base = cell.part_to_base(bounds)
-    n_pres = len(part_to_base)
     n_paths = paths.n_paths
     K = cell.reach.roll_samples
     rolls = np.arange(K) * (2 * np.pi / K)
@@ -264,70 +255,191 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
     n_dense = len(d_pos)
     tcp_part = np.zeros((n_dense, 4, 4))
     tcp_part[:, :3, :3], tcp_part[:, :3, 3], tcp_part[:, 3, 3] = d_frames, d_pos, 1.0
-    cands, valid, reasons = [], [], []
-    for p in range(n_pres):
-        j, v, r = _candidates(cell, part_to_base[p] @ tcp_part, rolls)
-        cands.append(j)
-        valid.append(v)
-        reasons.append(r)
-    cands, valid, reasons = np.stack(cands), np.stack(valid), np.stack(reasons)   # (Pp, D, S, 6) (Pp, D, S) (Pp, D)
+    placement, share = (choose_placement(cell, tcp_part, d_path, bounds) if cell.placement == "auto"
+                        else (None, 1.0))
+    part_to_base = cell.part_to_base(bounds, placement)
+    n_pres = len(part_to_base)
 
-    counts = valid.any(-1)                                                     # (Pp, D) sample reachable at all
+    # TCP in the robot base frame per presentation, the track following the gun.
+    track = np.zeros((n_pres, n_dense))
+    tcp_robot = np.einsum("pij,njk->pnik", part_to_base, tcp_part)
+    if cell.track is not None:
+        for p in range(n_pres):
+            track[p] = cell.track.follow(tcp_robot[p, :, :3, 3], d_path, cell.motion.grid_mm)
+        tcp_robot[:, :, :3, 3] -= track[..., None] * cell.track.axis
+    cands, valid, reasons = candidates(cell.robot, cell.flange_to_tcp(), tcp_robot.reshape(-1, 4, 4), rolls,
+                                       cell.reach.wrist_singularity_deg)
+    n_states = cands.shape[1]
+    cands = cands.reshape(n_pres, n_dense, n_states, 6)
+    valid = valid.reshape(n_pres, n_dense, n_states)
+    reasons = reasons.reshape(n_pres, n_dense).copy()
+    by_path = [np.flatnonzero(d_path == path) for path in range(n_paths)]
+
+    def solve(todo_paths):
+        for path in todo_paths:
+            idx = by_path[path]
+            states[:, idx] = _path_dp(cands[:, idx], valid[:, idx], weights, wrap, lim, home)[0]
+
+    states = np.zeros((n_pres, n_dense), int)
+    solve(range(n_paths))
+    hit_link = np.full((n_pres, n_dense), -1, np.int8)
+    if mesh is not None and n_dense:
+        to_part = _base_to_part(cell, part_to_base, track)                      # (Pp, D, 4, 4)
+        affected = _drop_colliding_states(cell, mesh, cands, valid, states, to_part, hit_link)
+        if affected.any():
+            solve(np.unique(d_path[affected]))
+    ok = valid.any(-1)                                                           # (Pp, D)
+    reasons[(~ok) & (hit_link >= 0)] = COLLISION
+
     reachable_counts = np.zeros((n_paths, n_pres), int)
-    chosen = np.zeros(n_paths, int)
+    assigned = np.zeros(n_dense, int)
+    pieces: list[Piece] = []
+    broken_moves = []
+    overlap = max(0, int(round(cell.motion.overlap_mm / 2 / cell.motion.grid_mm)))
+    for path in range(n_paths):
+        idx = by_path[path]
+        reachable_counts[path] = ok[:, idx[d_is_pose[idx]]].sum(1)
+        assigned[idx] = _presentation_plan(ok[:, idx])
+        pose0 = int(np.flatnonzero(paths.path_ids == path)[0])
+        for p, a, b, cut_before, cut_after in _runs(assigned[idx], ok[:, idx]):
+            a = _extend(a, -1, overlap if cut_before else 0, ok[p, idx], cands[p, idx], states[p, idx])
+            b = _extend(b, +1, overlap if cut_after else 0, ok[p, idx], cands[p, idx], states[p, idx])
+            local = np.arange(a, b + 1)
+            q = cands[p, idx[local], states[p, idx[local]]].astype(np.float64)
+            q = _unwrap_path(q, np.ones(len(q), bool), lim, wrap)
+            step = np.abs(np.diff(q, axis=0)).max(1) if len(q) > 1 else np.zeros(0)
+            for cut in np.flatnonzero(step > MAX_STEP_DEG):
+                j = int(np.argmax(np.abs(q[cut + 1] - q[cut])))
+                unwind = wrap[j] and abs(q[cut + 1, j] - q[cut, j]) > 360.0 - MAX_STEP_DEG
+                broken_moves.append((path, int(d_src[idx[local[cut]]] - pose0),
+                                     f"J{j + 1} reaches its limit and must unwind" if unwind
+                                     else "the robot would have to change configuration"))
+            for run in np.split(np.arange(len(q)), np.flatnonzero(step > MAX_STEP_DEG) + 1):
+                dense = idx[local[run]]
+                pieces.append(Piece(path, int(p), dense, q[run], track[p, dense].copy(),
+                                    np.degrees(rolls[states[p, dense] // 8])))
+    pieces = [_smooth_piece(cell, pc, tcp_robot[pc.presentation, pc.dense]) for pc in pieces]
+
+    # Per-sample results from each sample's own presentation (overlaps at cuts belong to both pieces).
     joints = np.full((n_dense, 6), np.nan)
     roll_deg = np.zeros(n_dense)
-    ok_dense = np.zeros(n_dense, bool)
-    unreachable, broken_moves = [], []
-    names = {1: "out of reach"} | {2 + j: f"joint J{j + 1} limit" for j in range(6)} | {
-        8: f"wrist singularity (|J5| < {cell.reach.wrist_singularity_deg:g} deg)"}
+    track_dense = np.zeros(n_dense)
+    for pc in pieces:
+        own = assigned[pc.dense] == pc.presentation
+        joints[pc.dense[own]] = pc.joints_deg[own]
+        roll_deg[pc.dense[own]] = pc.roll_deg[own]
+        track_dense[pc.dense[own]] = pc.track_mm[own]
+    ok_dense = ~np.isnan(joints[:, 0])
+    unreachable = []
     for path in range(n_paths):
-        idx = np.flatnonzero(d_path == path)
-        reachable_counts[path] = counts[:, idx[d_is_pose[idx]]].sum(1)
-        # Only presentations reaching the most poses can win; the DP decides between those.
-        tied = np.flatnonzero(reachable_counts[path] == reachable_counts[path].max())
-        states, best_cost = _path_dp(cands[tied][:, idx], valid[tied][:, idx], weights, wrap, lim, home)
-        k = min(range(len(tied)), key=lambda i: (best_cost[i], tied[i]))
-        p = chosen[path] = int(tied[k])
-        ok = counts[p, idx]
-        joints[idx] = _unwrap_path(np.where(ok[:, None], cands[p, idx, states[k]].astype(np.float64), np.nan), ok,
-                                   lim, wrap)
-        ok_dense[idx] = ok
-        roll_deg[idx] = np.degrees(rolls[states[k] // 8])
-    tcp_base = (part_to_base[chosen[d_path]] if n_dense else part_to_base[:0]) @ tcp_part   # roll 0
-    joints = _refine(cell, joints, ok_dense, tcp_base, roll_deg)
-    joints, roll_deg = _ramp_roll_changes(cell, joints, ok_dense, tcp_base, roll_deg, d_path)
-
-    for path in range(n_paths):
-        idx = np.flatnonzero(d_path == path)
-        ok, q = ok_dense[idx], joints[idx]
-        why = [names.get(int(r), "") for r in reasons[chosen[path], idx]]
-        pose_of = d_src[idx] - int(np.flatnonzero(paths.path_ids == path)[0])
-        for local in np.flatnonzero(d_is_pose[idx] & ~ok):
-            unreachable.append((path, int(pose_of[local]), why[local]))
-        # Moves between consecutive reachable poses that cannot be made continuously.
-        poses = np.flatnonzero(d_is_pose[idx])
-        for a, b in zip(poses[:-1], poses[1:]):
-            if not (ok[a] and ok[b]):
-                continue
-            gap = np.flatnonzero(~ok[a:b + 1])
-            if len(gap):
-                broken_moves.append((path, int(pose_of[a]), f"a point on the way to the next pose: {why[a + gap[0]]}"))
-                continue
-            step = np.abs(np.diff(q[a:b + 1], axis=0)).max(0)
-            if (step > MAX_STEP_DEG).any():
-                j = int(np.argmax(step))
-                unwind = wrap[j] and step[j] > 360.0 - MAX_STEP_DEG
-                broken_moves.append((path, int(pose_of[a]), f"J{j + 1} reaches its limit and must unwind" if unwind
-                                     else "the robot would have to change configuration"))
+        idx = by_path[path]
+        pose0 = int(np.flatnonzero(paths.path_ids == path)[0])
+        for i in idx[d_is_pose[idx] & ~ok_dense[idx]]:
+            p = assigned[i]
+            why = (f"the robot's {LINKS[hit_link[p, i]]} hits the part" if reasons[p, i] == COLLISION
+                   else reason_text(int(reasons[p, i]), cell.reach.wrist_singularity_deg))
+            unreachable.append((path, int(d_src[i] - pose0), why))
     d_rot = d_frames @ rot_z(np.radians(roll_deg))
     at = np.flatnonzero(d_is_pose)
-    return Reach(presentation=chosen, part_to_base=part_to_base, joints_deg=joints[at], reachable=ok_dense[at],
-                 roll_deg=roll_deg[at], tcp_rotation=d_rot[at], path_ids=np.asarray(paths.path_ids).copy(),
-                 reachable_counts=reachable_counts, unreachable=tuple(unreachable),
-                 broken_moves=tuple(broken_moves), dense_pose_index=d_src, dense_is_pose=d_is_pose,
-                 dense_path_ids=d_path, dense_positions_mm=d_pos, dense_tcp_rotation=d_rot,
-                 dense_joints_deg=joints, dense_reachable=ok_dense)
+    pres_dense = np.where(ok_dense, assigned, -1)
+    return Reach(presentation=pres_dense[at], part_to_base=part_to_base, placement=placement,
+                 placement_share=float(share), joints_deg=joints[at], track_mm=track_dense[at],
+                 reachable=ok_dense[at], roll_deg=roll_deg[at], tcp_rotation=d_rot[at],
+                 path_ids=np.asarray(paths.path_ids).copy(), reachable_counts=reachable_counts,
+                 unreachable=tuple(unreachable), broken_moves=tuple(broken_moves), pieces=tuple(pieces),
+                 dense_pose_index=d_src, dense_is_pose=d_is_pose, dense_path_ids=d_path, dense_positions_mm=d_pos,
+                 dense_tcp_rotation=d_rot, dense_joints_deg=joints, dense_reachable=ok_dense,
+                 dense_presentation=pres_dense)
+
+
+def _base_to_part(cell: CellConfig, part_to_base: np.ndarray, track_mm: np.ndarray) -> np.ndarray:
+    """(Pp, D, 4, 4) robot base -> part frame per presentation and sample (the base shifted by the track)."""
+    inv = np.linalg.inv(part_to_base)
+    out = np.broadcast_to(inv[:, None], (*track_mm.shape, 4, 4)).copy()
+    if cell.track is not None:
+        out[..., :3, 3] += np.einsum("pij,j->pi", inv[:, :3, :3], cell.track.axis)[:, None] * track_mm[..., None]
+    return out
+
+
+def _drop_colliding_states(cell: CellConfig, mesh, cands, valid, states, to_part, hit_link) -> np.ndarray:
+    """Check the robot body at the chosen state of every reachable sample; where it hits the part, test every valid
+    state of that sample and drop those that hit too (valid is changed in place; hit_link gets the first link hit
+    where no state is left). Returns (D,) bool: samples whose states changed under some presentation."""
+    n_pres, n_dense = valid.shape[:2]
+    affected = np.zeros(n_dense, bool)
+    f2n = cell.flange_to_nozzle()
+    for p in range(n_pres):
+        idx = np.flatnonzero(valid[p].any(-1))
+        if len(idx) == 0:
+            continue
+        q = cands[p, idx, states[p, idx]].astype(np.float64)
+        bad = idx[body_hits(cell.robot, f2n, mesh, q, to_part[p, idx]).any(1)]
+        if len(bad) == 0:
+            continue
+        affected[bad] = True
+        i, s = np.nonzero(valid[p, bad])
+        hits = body_hits(cell.robot, f2n, mesh, cands[p, bad[i], s].astype(np.float64), to_part[p, bad[i]])
+        valid[p, bad[i[hits.any(1)]], s[hits.any(1)]] = False
+        gone = bad[~valid[p, bad].any(-1)]
+        first = {}
+        for k in np.flatnonzero(hits.any(1)):
+            first.setdefault(int(bad[i[k]]), int(np.argmax(hits[k])))
+        for g in gone:
+            hit_link[p, g] = first.get(int(g), 0)
+    return affected
+
+
+def _presentation_plan(ok: np.ndarray) -> np.ndarray:
+    """(Pp, m) reachable flags of one path's samples -> (m,) presentation per sample: the fewest unreached samples,
+    then the fewest cuts (changes of presentation), then the presentation reaching most of the path. Samples with the
+    same flags form blocks, so the programme runs over blocks, not samples."""
+    n_pres, m = ok.shape
+    if m == 0:
+        return np.zeros(0, int)
+    change = np.r_[0, np.flatnonzero((ok[:, 1:] != ok[:, :-1]).any(0)) + 1, m]
+    lengths = np.diff(change)
+    block_ok = ok[:, change[:-1]]                                              # (Pp, B)
+    prefer = np.argsort(np.argsort(-ok.sum(1))) * 1e-6                         # rank of each presentation
+    unary = np.where(block_ok, 0.0, MISS_COST) * lengths + prefer[:, None] * lengths
+    cost = unary[:, 0].copy()
+    back = np.zeros(block_ok.shape, int)
+    for k in range(1, len(lengths)):
+        best = int(np.argmin(cost))
+        stay_or_cut = np.where(cost <= cost[best] + 1.0, np.arange(n_pres), best)
+        back[:, k] = stay_or_cut
+        cost = np.minimum(cost, cost[best] + 1.0) + unary[:, k]
+    out = np.empty(len(lengths), int)
+    out[-1] = int(np.argmin(cost))
+    for k in range(len(lengths) - 1, 0, -1):
+        out[k - 1] = back[out[k], k]
+    return np.repeat(out, lengths)
+
+
+def _runs(assigned: np.ndarray, ok: np.ndarray):
+    """Runs of consecutive samples with one presentation that reaches them: yields (presentation, first, last,
+    cut_before, cut_after); a cut is a neighbouring sample painted from another presentation."""
+    m = len(assigned)
+    paint = ok[assigned, np.arange(m)]
+    key = np.where(paint, assigned, -1)
+    bounds = np.r_[0, np.flatnonzero(np.diff(key)) + 1, m]
+    for a, b in zip(bounds[:-1], bounds[1:] - 1):
+        if key[a] < 0:
+            continue
+        yield (int(key[a]), int(a), int(b), a > 0 and key[a - 1] >= 0, b < m - 1 and key[b + 1] >= 0)
+
+
+def _extend(end: int, direction: int, count: int, ok: np.ndarray, cands: np.ndarray, states: np.ndarray) -> int:
+    """Move a piece's end `count` samples further along the path while the presentation still reaches them with a
+    continuous posture (the overlap at a cut)."""
+    for _ in range(count):
+        nxt = end + direction
+        if not 0 <= nxt < len(ok) or not ok[nxt]:
+            break
+        d = cands[nxt, states[nxt]].astype(np.float64) - cands[end, states[end]]
+        if np.abs(d - 360.0 * np.round(d / 360.0)).max() > MAX_STEP_DEG:
+            break
+        end = nxt
+    return end
 
 
 def _path_dp(cands: np.ndarray, valid: np.ndarray, weights: np.ndarray, wrap: np.ndarray, limits: np.ndarray,
@@ -380,67 +492,37 @@ def _path_dp(cands: np.ndarray, valid: np.ndarray, weights: np.ndarray, wrap: np
     return states, np.where(any_valid.any(1), cost.min(1), np.inf).astype(float)
 
 
-def _solve_near(cell: CellConfig, tcp_base: np.ndarray, roll_deg: np.ndarray, near_deg: np.ndarray):
-    """Float64 IK of TCP poses (m, 4, 4) turned by roll_deg (m,), taking for each the branch nearest near_deg (m, 6)
-    in each joint's +-360 representation nearest it. Returns joints (m, 6) and the largest joint gap (m,)."""
-    tcp = tcp_base.copy()
-    tcp[:, :3, :3] = tcp[:, :3, :3] @ rot_z(np.radians(roll_deg))
-    sols = np.degrees(inverse(cell.robot, tcp @ np.linalg.inv(cell.flange_to_tcp())))     # (m, 8, 6)
-    delta = sols - near_deg[:, None]
-    delta -= 360.0 * np.round(delta / 360.0)
-    gap = np.where(np.isnan(delta).any(-1), np.inf, np.abs(delta).max(-1))
-    best = np.argmin(gap, axis=1)
-    rows = np.arange(len(best))
-    return near_deg + delta[rows, best], gap[rows, best]
-
-
-def _refine(cell: CellConfig, joints: np.ndarray, ok: np.ndarray, tcp_base: np.ndarray,
-            roll_deg: np.ndarray) -> np.ndarray:
-    """Recompute the chosen solutions in float64 (the search runs in float32), keeping their 360-degree turns.
-
-    tcp_base: (D, 4, 4) TCP at roll 0 in the base frame under each sample's chosen presentation."""
-    idx = np.flatnonzero(ok)
-    if len(idx) == 0:
-        return joints
-    exact, gap = _solve_near(cell, tcp_base[idx], roll_deg[idx], joints[idx])
-    near = gap < 1.0                                      # else (at the very edge of reach) keep the search value
-    out = joints.copy()
-    out[idx[near]] = exact[near]
-    return out
-
-
-def _ramp_roll_changes(cell: CellConfig, joints: np.ndarray, ok: np.ndarray, tcp_base: np.ndarray,
-                       roll_deg: np.ndarray, path_ids: np.ndarray):
-    """Spread each roll change the search made (a whole roll step, e.g. 30 deg, between two 10 mm samples) over
+def _smooth_piece(cell: CellConfig, piece: Piece, tcp_robot: np.ndarray) -> Piece:
+    """Recompute a piece's solutions in float64 (the search runs in float32), keeping their 360-degree turns, then
+    spread each roll change the search made (a whole roll step, e.g. 30 deg, between two 10 mm samples) over
     neighbouring samples, ROLL_RAMP_DEG per sample, with IK redone there; where the ramp would leave the joint
-    limits or come near the wrist singularity, the change stays a step. Returns joints and rolls (deg)."""
-    lim = cell.robot.limits_deg
-    thr = cell.reach.wrist_singularity_deg
-    out_q, out_r = joints.copy(), roll_deg.copy()
-    idx = np.flatnonzero(ok)
-    runs = np.split(idx, np.flatnonzero((np.diff(idx) > 1) | (np.diff(path_ids[idx]) != 0)) + 1) if len(idx) else []
-    for run in runs:
-        r = np.degrees(np.unwrap(np.radians(roll_deg[run])))
-        if len(run) < 3 or np.ptp(r) == 0:
-            continue
+    limits or come near the wrist singularity, the change stays a step. tcp_robot: (m, 4, 4) TCP at roll 0 in the
+    robot base frame."""
+    f2t = cell.flange_to_tcp()
+    joints, r_deg = piece.joints_deg.copy(), piece.roll_deg.copy()
+    exact, gap = nearest(cell.robot, f2t, tcp_robot, joints, r_deg)
+    close = gap < 1.0                                     # else (at the very edge of reach) keep the search value
+    joints[close] = exact[close]
+    lim, thr = cell.robot.limits_deg, cell.reach.wrist_singularity_deg
+    r = np.degrees(np.unwrap(np.radians(r_deg)))
+    out_q, out_r = joints.copy(), r_deg.copy()
+    if len(r) >= 3 and np.ptp(r) > 0:
         width = max(3, int(np.ceil(360.0 / cell.reach.roll_samples / ROLL_RAMP_DEG)) + 1)
         padded = np.pad(r, width // 2, mode="edge")
         smooth = np.convolve(padded, np.ones(width) / width, mode="valid")[:len(r)]
-        moved = np.abs(smooth - r) > 1e-9
-        for ramp in np.split(np.flatnonzero(moved), np.flatnonzero(np.diff(np.flatnonzero(moved)) > 1) + 1):
+        moved = np.flatnonzero(np.abs(smooth - r) > 1e-9)
+        for ramp in np.split(moved, np.flatnonzero(np.diff(moved) > 1) + 1):
             if len(ramp) == 0:
                 continue
             # joints to start from: the straight blend between the postures either side of the ramp
-            a, b = max(ramp[0] - 1, 0), min(ramp[-1] + 1, len(run) - 1)
+            a, b = max(ramp[0] - 1, 0), min(ramp[-1] + 1, len(r) - 1)
             t = ((ramp - a) / max(b - a, 1))[:, None]
-            qa, qb = joints[run[a]], joints[run[b]]
-            d = qb - qa
-            guess = qa + t * (d - 360.0 * np.round(d / 360.0) * wrapping_joints(cell))
-            q, gap = _solve_near(cell, tcp_base[run[ramp]], smooth[ramp], guess)
-            fine = (np.isfinite(gap).all() and (q >= lim[:, 0]).all() and (q <= lim[:, 1]).all()
-                    and (np.abs(q[:, 4]) >= thr).all())
-            seq = np.concatenate([joints[run[a]][None], q, joints[run[b]][None]])
-            if fine and np.abs(np.diff(seq, axis=0)).max() <= MAX_STEP_DEG:
-                out_q[run[ramp]] = q
-                out_r[run[ramp]] = smooth[ramp] % 360.0
-    return out_q, out_r
+            d = joints[b] - joints[a]
+            guess = joints[a] + t * (d - 360.0 * np.round(d / 360.0) * wrapping_joints(cell))
+            q, g = nearest(cell.robot, f2t, tcp_robot[ramp], guess, smooth[ramp])
+            seq = np.concatenate([joints[a][None], q, joints[b][None]])
+            if (np.isfinite(g).all() and (np.abs(q[:, 4]) >= thr).all()
+                    and np.abs(np.diff(seq, axis=0)).max() <= MAX_STEP_DEG):
+                out_q[ramp] = q
+                out_r[ramp] = smooth[ramp] % 360.0
+    return Piece(piece.path, piece.presentation, piece.dense, out_q, piece.track_mm, out_r)

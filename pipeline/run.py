@@ -160,7 +160,7 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
     simple = simplify(planned, settings.rdp)
     lap("simplify")
     bounds = part.mesh.bounds if part.mesh is not None else np.stack([part.points_mm.min(0), part.points_mm.max(0)])
-    reached = reach(simple, settings.cell, bounds)
+    reached = reach(simple, settings.cell, bounds, part.mesh)
     lap("reach")
     trajectory = retime(simple, reached, settings.cell, part.mesh)
     problems = list(trajectory.problems) + verify(trajectory, settings.cell)
@@ -202,7 +202,8 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
         "reachable": not unreachable,
         "unreachable_poses": len(reached.unreachable),
         "unreachable": unreachable,
-        "presentations_used": sorted({int(p) for p in reached.presentation}),
+        "presentations_used": sorted({int(p) for p in reached.presentation if p >= 0}),
+        "placement": reached.placement_dict(settings.cell),
         "problems": problems,
         "model": ({"checkpoint": Path(settings.model).name, "sha256": settings.model_sha256} if settings.model
                   else plan_info["planner"]),

@@ -37,9 +37,10 @@ def test_cuboid_back_side_is_reached_from_another_turntable_index():
     front = stroke([-750, -250, 0], [-750, 250, 0], [1, 0, 0])           # face towards the robot at index 0
     back = stroke([750, -250, 0], [750, 250, 0], [-1, 0, 0])             # the far face
     r = reach(Paths.from_list([front, back]), cell, part_bounds_mm=CUBOID)
-    assert r.presentation[0] == 0
+    assert (r.presentation[r.path_slice(0)] == 0).all()
     assert r.reachable_counts[1, 0] == 0                                 # the back is out of reach at index 0 ...
-    assert r.presentation[1] == 2                                        # ... and fully reached at 180 degrees
+    assert (r.presentation[r.path_slice(1)] == 2).all()                  # ... and fully reached at 180 degrees
+    assert [(pc.path, pc.presentation) for pc in r.pieces] == [(0, 0), (1, 2)]
     assert r.reachable.all() and r.unreachable == ()
 
 
@@ -57,9 +58,9 @@ def test_joints_follow_the_poses_continuously(robot):
     r = reach(paths, cell, part_bounds_mm=np.array([[-250.0, -400, -300], [250, 400, 300]]))
     assert r.reachable.all()
     tcp = cell.tcp_poses(r.joints_deg)
-    T = r.part_to_base[r.presentation[0]]
-    np.testing.assert_allclose(tcp[:, :3, 3], pos @ T[:3, :3].T + T[:3, 3], atol=1e-6)
-    np.testing.assert_allclose(tcp[:, :3, 2], app @ T[:3, :3].T, atol=1e-9)
+    T = r.part_to_base[r.presentation]
+    np.testing.assert_allclose(tcp[:, :3, 3], np.einsum("nij,nj->ni", T[:, :3, :3], pos) + T[:, :3, 3], atol=1e-6)
+    np.testing.assert_allclose(tcp[:, :3, 2], np.einsum("nij,nj->ni", T[:, :3, :3], app), atol=1e-9)
     assert np.abs(np.diff(r.dense_joints_deg, axis=0)).max() < 10.0     # no jumps between 10 mm samples
     lim = cell.robot.limits_deg
     assert ((r.joints_deg >= lim[:, 0]) & (r.joints_deg <= lim[:, 1])).all()

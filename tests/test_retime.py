@@ -118,7 +118,7 @@ def test_turntable_index_between_front_and_back_of_a_cuboid():
     front = stroke([-750, -250, 0], [-750, 250, 0], [1, 0, 0])
     back = stroke([750, -250, 0], [750, 250, 0], [-1, 0, 0])
     paths, r, traj = plan([back, front], cell, box)                      # listed back first on purpose
-    assert list(r.presentation) == [2, 0]
+    assert [(pc.path, pc.presentation) for pc in r.pieces] == [(0, 2), (1, 0)]
     # paths run grouped by presentation: index 0 (front, path 1) first, then one index to 180 deg for the back
     painted = traj.path_id[traj.spray]
     assert painted[0] == 1 and painted[-1] == 0

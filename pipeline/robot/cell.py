@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..simulate import GunConfig
 from .model import RobotModel, load_robot, read_toml
 from .opw import forward
 
@@ -39,16 +40,55 @@ class Station:
 
 @dataclass(frozen=True)
 class ToolConfig:
-    """The spray gun. The nozzle frame sits at mount_position_mm/mount_rotation_deg in the flange frame, its z axis
-    the spray axis; the TCP is the paint deposition point, standoff_mm ahead of the nozzle along that axis."""
+    """The spray gun and how it is mounted. The nozzle frame sits at mount_position_mm/mount_rotation_deg in the flange
+    frame, its z axis the spray axis; the TCP is the paint deposition point, gun.standoff_mm ahead of the nozzle along
+    that axis. `gun` (stand-off, footprint, profile, flow) is the one description of the gun: reach, motion and the
+    paint simulation all read it from here."""
 
     mount_position_mm: tuple[float, float, float] = (0.0, 0.0, 150.0)
     # Spray axis 45 deg off the flange axis, as robot spray guns are commonly angled: facing a surface squarely then
     # does not line the spray axis up with the forearm (the wrist singularity). On synthetic PaintNet-like cuboids
     # this raised the reachable share of poses from 0.32-0.69 to 0.57-0.77 and removed all wrist unwinds.
     mount_rotation_deg: tuple[float, float, float] = (0.0, 45.0, 0.0)
-    standoff_mm: float = 120.0
+    gun: GunConfig = GunConfig()
     spray_output: int = 1
+
+    @property
+    def standoff_mm(self) -> float:
+        return self.gun.standoff_mm
+
+
+@dataclass(frozen=True)
+class TrackConfig:
+    """A linear track (7th axis): the robot base slides along the horizontal unit vector axis_xy (cell frame = the
+    robot base frame at track position 0) between min_mm and max_mm. While painting, the robot keeps abreast of the
+    gun: the track position follows the TCP's coordinate along the axis (smoothed over follow_window_mm of path)."""
+
+    axis_xy: tuple[float, float] = (1.0, 0.0)
+    min_mm: float = -2500.0
+    max_mm: float = 2500.0
+    velocity_mm_s: float = 1000.0
+    acceleration_mm_s2: float = 1000.0
+    follow_window_mm: float = 400.0
+
+    @property
+    def axis(self) -> np.ndarray:
+        """(3,) unit track direction in the cell frame."""
+        a = np.array([*self.axis_xy, 0.0])
+        return a / np.linalg.norm(a)
+
+    def follow(self, positions_mm: np.ndarray, groups: np.ndarray, spacing_mm: float) -> np.ndarray:
+        """(n,) track positions that keep the robot abreast of TCP positions (n, 3) (cell frame): their coordinate
+        along the axis, averaged over follow_window_mm within each group (a path; samples about spacing_mm apart)
+        and clipped to the track's range."""
+        s = np.asarray(positions_mm, float) @ self.axis
+        out = np.empty_like(s)
+        half = max(0, int(round(self.follow_window_mm / spacing_mm / 2)))
+        for g in np.unique(groups):
+            idx = np.flatnonzero(groups == g)
+            padded = np.pad(s[idx], half, mode="edge")
+            out[idx] = np.convolve(padded, np.ones(2 * half + 1) / (2 * half + 1), mode="valid")
+        return np.clip(out, self.min_mm, self.max_mm)
 
 
 @dataclass(frozen=True)
@@ -62,6 +102,11 @@ class MotionConfig:
     approach_mm: float = 100.0
     retract_mm: float = 100.0
     clearance_mm: float = 100.0
+    # A path cut across presentations: the pieces overlap by this much so the paint blends.
+    overlap_mm: float = 40.0
+    # Each piece starts and ends with this much of the stroke's own line with the gun off, so that the gun is on
+    # only at painting speed (at 1000 mm/s^2 the robot reaches 250 mm/s within 31 mm).
+    run_in_mm: float = 40.0
     sample_dt_s: float = 0.04
     grid_mm: float = 10.0
     home_deg: tuple[float, ...] | None = None
@@ -90,15 +135,32 @@ class PresentationConfig:
 
 
 @dataclass(frozen=True)
+class Placement:
+    """Where the part stands at presentation 0: its bounding-box centre at distance_mm from the robot base axis along
+    base x (on the turntable axis when the cell names one), its lowest point height_mm above the floor, turned
+    yaw_deg about the vertical through its centre."""
+
+    distance_mm: float
+    height_mm: float
+    yaw_deg: float = 0.0
+
+
+@dataclass(frozen=True)
 class CellConfig:
-    """A robot painting cell. placement "auto" puts the part (unrotated) in front of the robot (see
-    `placed_part_pose`); "fixed" uses part_position_mm/part_rotation_deg (part frame -> base frame)."""
+    """A robot painting cell. placement "auto": ocmg chooses a Placement per part (see robot.placement) with the
+    part's lowest point height_range_mm above the floor; "fixed": part_position_mm/part_rotation_deg (part frame ->
+    base frame). base_height_mm: the robot base (its pedestal's top) above the floor. track: a linear 7th axis, or
+    None. hanging: the part hangs (its underside is paintable); else it stands on the turntable or fixture."""
 
     robot: RobotModel
     robot_ref: str
     placement: str = "auto"
     part_position_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)
     part_rotation_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    height_range_mm: tuple[float, float] = (0.0, 1000.0)
+    hanging: bool = False
+    base_height_mm: float = 0.0
+    track: TrackConfig | None = None
     tool: ToolConfig = ToolConfig()
     motion: MotionConfig = MotionConfig()
     reach: ReachConfig = ReachConfig()
@@ -109,6 +171,16 @@ class CellConfig:
     def home_deg(self) -> tuple[float, ...]:
         return self.motion.home_deg if self.motion.home_deg is not None else self.robot.home_deg
 
+    @property
+    def floor_z_mm(self) -> float:
+        """Height of the floor in the robot base frame."""
+        return -self.base_height_mm
+
+    def sim_config(self, sim):
+        """The simulator settings `sim` (ocmg.simulate.SimConfig) with this cell's gun, and the underside left out of
+        the paintable area unless the part hangs."""
+        return replace(sim, gun=self.tool.gun, floor=not self.hanging)
+
     def flange_to_nozzle(self) -> np.ndarray:
         """(4, 4) nozzle frame in the flange frame."""
         return pose_matrix(self.tool.mount_position_mm, self.tool.mount_rotation_deg)
@@ -118,44 +190,68 @@ class CellConfig:
         T = self.flange_to_nozzle()
         return T @ pose_matrix((0.0, 0.0, self.tool.standoff_mm), (0.0, 0.0, 0.0))
 
-    def tcp_poses(self, joints_deg: np.ndarray) -> np.ndarray:
-        """(n, 6) joints -> (n, 4, 4) TCP poses in the base frame."""
-        return forward(self.robot, np.radians(np.atleast_2d(joints_deg))) @ self.flange_to_tcp()
+    def tcp_poses(self, joints_deg: np.ndarray, track_mm=None) -> np.ndarray:
+        """(n, 6) joints [and (n,) track positions] -> (n, 4, 4) TCP poses in the cell frame (the base frame at
+        track position 0)."""
+        T = forward(self.robot, np.radians(np.atleast_2d(joints_deg))) @ self.flange_to_tcp()
+        return self._shift(T, track_mm)
 
-    def nozzle_positions(self, joints_deg: np.ndarray) -> np.ndarray:
-        """(n, 6) joints -> (n, 3) nozzle positions in the base frame."""
-        return (forward(self.robot, np.radians(np.atleast_2d(joints_deg))) @ self.flange_to_nozzle())[:, :3, 3]
+    def nozzle_positions(self, joints_deg: np.ndarray, track_mm=None) -> np.ndarray:
+        """(n, 6) joints [and (n,) track positions] -> (n, 3) nozzle positions in the cell frame."""
+        T = forward(self.robot, np.radians(np.atleast_2d(joints_deg))) @ self.flange_to_nozzle()
+        return self._shift(T, track_mm)[:, :3, 3]
+
+    def _shift(self, T: np.ndarray, track_mm) -> np.ndarray:
+        if track_mm is None or self.track is None:
+            return T
+        T = T.copy()
+        T[:, :3, 3] += np.asarray(track_mm, float).reshape(-1, 1) * self.track.axis
+        return T
 
     def auto_near_mm(self) -> float:
-        """Distance from the robot's base axis of the part face nearest the robot under auto placement: where the
-        wrist centre sits at 45% of the arm's reach beyond the shoulder with the gun pointing horizontally at it."""
+        """Distance from the robot's base axis of the part face nearest the robot under the default placement: where
+        the wrist centre sits at 45% of the arm's reach beyond the shoulder with the gun pointing horizontally at it."""
         tool_length = float(np.linalg.norm(self.flange_to_tcp()[:3, 3]))
         return self.robot.a1 + 0.45 * self.robot.reach_mm + self.robot.c4 + tool_length
 
-    def placed_part_pose(self, bounds_mm: np.ndarray) -> np.ndarray:
+    def default_placement(self, bounds_mm: np.ndarray) -> Placement:
+        """The placement before any search: centre on the turntable axis (or on the base x axis far enough out that
+        every turntable angle keeps the near face at `auto_near_mm`), centre at height c1 + c2/2 above the base
+        (within height_range_mm), no turn."""
+        lo, hi = np.asarray(bounds_mm, float)
+        ext = hi - lo
+        pres = self.presentation
+        if pres.kind == "turntable" and pres.axis_xy_mm is not None:
+            distance = float(np.hypot(*pres.axis_xy_mm))
+        else:
+            half = 0.5 * math.hypot(ext[0], ext[1]) if pres.kind == "turntable" else 0.5 * ext[0]
+            distance = self.auto_near_mm() + half
+        height = self.robot.c1 + 0.5 * self.robot.c2 + self.base_height_mm - 0.5 * ext[2]
+        return Placement(distance, float(np.clip(height, *self.height_range_mm)), 0.0)
+
+    def placed_part_pose(self, bounds_mm: np.ndarray, placement: Placement | None = None) -> np.ndarray:
         """(4, 4) part -> base at presentation 0, before any turntable or station transform.
 
-        bounds_mm: (2, 3) part bounding box in its own frame. Auto placement keeps the part's axes parallel to the
-        base axes and puts its bounding-box centre at height c1 + c2/2 (the shoulder plus half the upper arm) and,
-        horizontally, on the turntable axis when one is given, else on the base x axis far enough out that every
-        turntable angle (or the unrotated part, without a turntable) keeps the near face at `auto_near_mm`.
-        """
+        bounds_mm: (2, 3) part bounding box in its own frame. "fixed": the configured pose; "auto": `placement`
+        (default: `default_placement`)."""
         if self.placement == "fixed":
             return pose_matrix(self.part_position_mm, self.part_rotation_deg)
+        pl = placement if placement is not None else self.default_placement(bounds_mm)
         lo, hi = np.asarray(bounds_mm, float)
-        centre, ext = (lo + hi) / 2, hi - lo
+        centre = (lo + hi) / 2
         pres = self.presentation
         if pres.kind == "turntable" and pres.axis_xy_mm is not None:
             x, y = pres.axis_xy_mm
         else:
-            half = 0.5 * math.hypot(ext[0], ext[1]) if pres.kind == "turntable" else 0.5 * ext[0]
-            x, y = self.auto_near_mm() + half, 0.0
-        z = self.robot.c1 + 0.5 * self.robot.c2
-        return pose_matrix(np.array([x, y, z]) - centre, (0.0, 0.0, 0.0))
+            x, y = pl.distance_mm, 0.0
+        turn = pose_matrix((0.0, 0.0, 0.0), (0.0, 0.0, pl.yaw_deg))
+        T = turn @ pose_matrix(-centre, (0.0, 0.0, 0.0))
+        T[:3, 3] += [x, y, self.floor_z_mm + pl.height_mm + centre[2] - lo[2]]
+        return T
 
-    def part_to_base(self, bounds_mm: np.ndarray) -> np.ndarray:
-        """(P, 4, 4) part -> base transform of each presentation (P = presentation.count)."""
-        placed = self.placed_part_pose(bounds_mm)
+    def part_to_base(self, bounds_mm: np.ndarray, placement: Placement | None = None) -> np.ndarray:
+        """(P, 4, 4) part -> cell frame transform of each presentation (P = presentation.count)."""
+        placed = self.placed_part_pose(bounds_mm, placement)
         pres = self.presentation
         if pres.kind == "fixed":
             return placed[None]
@@ -225,10 +321,32 @@ def _table(source, data, name) -> dict:
     return t
 
 
+def _gun(source, table: dict) -> GunConfig:
+    """[tool.gun]: any GunConfig field (see ocmg.simulate.GunConfig), checked by GunConfig itself."""
+    fields = GunConfig.__dataclass_fields__
+    _only(source, table, "tool.gun.", set(fields))
+    values = {}
+    for key, v in table.items():
+        if key == "profile":
+            if not isinstance(v, str):
+                _fail(source, "tool.gun.profile", f"must be a string, got {v!r}")
+            values[key] = v
+        elif key == "distance_falloff":
+            if not isinstance(v, bool):
+                _fail(source, "tool.gun.distance_falloff", f"must be true or false, got {v!r}")
+            values[key] = v
+        else:
+            values[key] = _number(source, f"tool.gun.{key}", v)
+    try:
+        return GunConfig(**values)
+    except ValueError as err:
+        _fail(source, "tool.gun", str(err))
+
+
 def cell_from_dict(data: dict, source: str = "<cell>", relative_to: Path | None = None) -> CellConfig:
     """Build a CellConfig from the TOML layout of examples/cells/default.toml; unknown keys or bad values raise
     ValueError naming the source and the key."""
-    _only(source, data, "", {"robot", "part", "tool", "motion", "reach", "presentation"})
+    _only(source, data, "", {"robot", "robot_base", "track", "part", "tool", "motion", "reach", "presentation"})
     robot_ref = data.get("robot", default_cell().robot_ref)
     if not isinstance(robot_ref, str):
         _fail(source, "robot", f"must be a built-in robot name or a path to a robot .toml, got {robot_ref!r}")
@@ -238,7 +356,7 @@ def cell_from_dict(data: dict, source: str = "<cell>", relative_to: Path | None 
         _fail(source, "robot", str(err))
 
     part = _table(source, data, "part")
-    _only(source, part, "part.", {"placement", "position_mm", "rotation_deg"})
+    _only(source, part, "part.", {"placement", "position_mm", "rotation_deg", "height_range_mm", "hanging"})
     placement = part.get("placement", "auto")
     if placement not in ("auto", "fixed"):
         _fail(source, "part.placement", f"must be \"auto\" or \"fixed\", got {placement!r}")
@@ -248,18 +366,52 @@ def cell_from_dict(data: dict, source: str = "<cell>", relative_to: Path | None 
     if placement == "fixed" and "position_mm" not in part:
         _fail(source, "part.position_mm", "required with placement = \"fixed\"")
     kw = dict(placement=placement)
+    if "height_range_mm" in part:
+        if placement != "auto":
+            _fail(source, "part.height_range_mm", "only used with placement = \"auto\"")
+        lo_hi = _vector(source, "part.height_range_mm", part["height_range_mm"], 2)
+        if not 0 <= lo_hi[0] <= lo_hi[1]:
+            _fail(source, "part.height_range_mm", f"must be [min, max] with 0 <= min <= max, got {list(lo_hi)}")
+        kw["height_range_mm"] = lo_hi
+    if "hanging" in part:
+        if not isinstance(part["hanging"], bool):
+            _fail(source, "part.hanging", f"must be true or false, got {part['hanging']!r}")
+        kw["hanging"] = part["hanging"]
+    base_t = _table(source, data, "robot_base")
+    _only(source, base_t, "robot_base.", {"height_mm"})
+    if "height_mm" in base_t:
+        kw["base_height_mm"] = _number(source, "robot_base.height_mm", base_t["height_mm"], nonneg=True)
+    if "track" in data:
+        track_t = _table(source, data, "track")
+        _only(source, track_t, "track.", set(TrackConfig.__dataclass_fields__))
+        track = {}
+        if "axis_xy" in track_t:
+            track["axis_xy"] = _vector(source, "track.axis_xy", track_t["axis_xy"], 2)
+            if math.hypot(*track["axis_xy"]) < 1e-9:
+                _fail(source, "track.axis_xy", "must not be the zero vector")
+        for key in ("min_mm", "max_mm"):
+            if key in track_t:
+                track[key] = _number(source, f"track.{key}", track_t[key])
+        for key in ("velocity_mm_s", "acceleration_mm_s2", "follow_window_mm"):
+            if key in track_t:
+                track[key] = _number(source, f"track.{key}", track_t[key], positive=True)
+        kw["track"] = TrackConfig(**track)
+        if not kw["track"].min_mm <= kw["track"].max_mm:
+            _fail(source, "track.min_mm", "must not exceed track.max_mm")
     if placement == "fixed":
         kw["part_position_mm"] = _vector(source, "part.position_mm", part["position_mm"], 3)
         kw["part_rotation_deg"] = _vector(source, "part.rotation_deg", part.get("rotation_deg", [0, 0, 0]), 3)
 
     tool_t = _table(source, data, "tool")
+    if "standoff_mm" in tool_t:
+        _fail(source, "tool.standoff_mm", "the stand-off belongs to the gun now: put it in [tool.gun] standoff_mm")
     _only(source, tool_t, "tool.", set(ToolConfig.__dataclass_fields__))
     tool = {}
     for key in ("mount_position_mm", "mount_rotation_deg"):
         if key in tool_t:
             tool[key] = _vector(source, f"tool.{key}", tool_t[key], 3)
-    if "standoff_mm" in tool_t:
-        tool["standoff_mm"] = _number(source, "tool.standoff_mm", tool_t["standoff_mm"], positive=True)
+    if "gun" in tool_t:
+        tool["gun"] = _gun(source, _table(source, tool_t, "gun"))
     if "spray_output" in tool_t:
         v = tool_t["spray_output"]
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
@@ -273,7 +425,7 @@ def cell_from_dict(data: dict, source: str = "<cell>", relative_to: Path | None 
                 "sample_dt_s", "grid_mm"):
         if key in motion_t:
             motion[key] = _number(source, f"motion.{key}", motion_t[key], positive=True)
-    for key in ("approach_mm", "retract_mm", "clearance_mm"):
+    for key in ("approach_mm", "retract_mm", "clearance_mm", "overlap_mm", "run_in_mm"):
         if key in motion_t:
             motion[key] = _number(source, f"motion.{key}", motion_t[key], nonneg=True)
     if "home_deg" in motion_t:

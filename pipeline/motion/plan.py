@@ -1,0 +1,193 @@
+"""retime(): the reach result's pieces -> one timed program, and the samples joined into a Trajectory.
+
+Motion plan: start at the cell's home posture; pieces run grouped by presentation in ascending order (one turntable
+index per presentation used), within a presentation nearest first (the start of the next piece closest to where the
+gun is); before a presentation change the robot parks at home and the program waits index_time_s. Each piece is an
+air move to its approach, the approach along the spray axis, the run-in (the piece's own line, gun off), the piece
+with the gun on, the run-out and the retract. The run-in, the piece and the run-out are one timed move, so the gun
+is switched on and off at painting speed. The end is home again. The robot body is checked against the part at every
+sample produced, air moves included; hits are listed like unreachable poses (path, index, link).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..paths import Paths
+from ..reach import Reach
+from ..robot.body import LINKS
+from ..robot.cell import CellConfig
+from .route import Clearance, air, off_line, run_line
+from .timing import hold, time_move
+from .trajectory import Trajectory
+
+
+@dataclass
+class _Move:
+    """One rest-to-rest move before timing: joints (m, 6) deg and track (m,) mm sampled densely along it (one posture
+    for a wait). For a painting move, paint = (first, last) sample of the piece within it."""
+
+    kind: str           # "paint", "approach", "retract", "air", "wait"
+    joints_deg: np.ndarray
+    track_mm: np.ndarray
+    path_id: int
+    presentation: int
+    speed_mm_s: float
+    wait_s: float = 0.0
+    paint: tuple[int, int] | None = None
+
+
+def _order(rch: Reach, cell: CellConfig) -> list:
+    """Pieces grouped by presentation (ascending), nearest first within each group."""
+    out = []
+    pres = sorted({pc.presentation for pc in rch.pieces if len(pc.dense) >= 2})
+    here = cell.tcp_poses(np.asarray(cell.home_deg, float))[0, :3, 3]
+    for p in pres:
+        todo = [pc for pc in rch.pieces if pc.presentation == p and len(pc.dense) >= 2]
+        while todo:
+            starts = np.stack([cell.tcp_poses(pc.joints_deg[0], pc.track_mm[:1])[0, :3, 3] for pc in todo])
+            k = int(np.argmin(np.linalg.norm(starts - here, axis=1)))
+            pc = todo.pop(k)
+            out.append(pc)
+            here = cell.tcp_poses(pc.joints_deg[-1], pc.track_mm[-1:])[0, :3, 3]
+    return out
+
+
+def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
+    """Time the whole job. mesh: the part (trimesh, part frame, mm) for the clearance checks; None skips them."""
+    if not np.array_equal(np.asarray(paths.path_ids), rch.path_ids):
+        raise ValueError("retime: the Reach value was computed for different paths")
+    problems: list[str] = [f"path {path}: piece cut after pose {i}: {why}" for path, i, why in rch.broken_moves]
+    for pc in rch.pieces:
+        if len(pc.dense) < 2:
+            problems.append(f"path {pc.path}: pose {int(rch.dense_pose_index[pc.dense[0]])} is reachable on its own "
+                            f"from presentation {pc.presentation}, with no reachable neighbour; not painted")
+    clear = Clearance(mesh, cell, rch.part_to_base)
+    home = np.asarray(cell.home_deg, float)
+    m = cell.motion
+    moves: list[_Move] = []
+    pieces = _order(rch, cell)
+    q, track, pres, at_home = home, 0.0, (pieces[0].presentation if pieces else 0), True
+    first_pres = pres
+    painted = {pc.path for pc in pieces}
+    problems += [f"path {path}: nothing reachable to paint; skipped" for path in range(paths.n_paths)
+                 if path not in painted]
+
+    def air_to(q_to, t_to, p, what):
+        return [_Move("air", legq, legt, -1, p, m.air_speed_mm_s)
+                for legq, legt in air(cell, clear, q, q_to, p, track, t_to, problems, what)]
+
+    for pc in pieces:
+        p, t0, t1 = pc.presentation, float(pc.track_mm[0]), float(pc.track_mm[-1])
+        run_in = run_line(cell, pc.joints_deg[0], pc.joints_deg[1], m.run_in_mm)[::-1]
+        run_out = run_line(cell, pc.joints_deg[-1], pc.joints_deg[-2], m.run_in_mm)
+        stroke = np.concatenate([run_in[:-1], pc.joints_deg, run_out[1:]])
+        stroke_track = np.concatenate([np.full(len(run_in) - 1, t0), pc.track_mm, np.full(len(run_out) - 1, t1)])
+        approach = off_line(cell, stroke[0], m.approach_mm, pc.path, "approach", problems)[::-1]
+        if p != pres:
+            if not at_home:
+                moves += air_to(home, track, pres, f"air move home before presentation {p}")
+            moves.append(_Move("wait", home[None], np.array([track]), -1, p, 0.0, cell.presentation.index_time_s))
+            q, pres, at_home = home, p, True
+        moves += air_to(approach[0], t0, p, f"air move to path {pc.path}")
+        if len(approach) > 1:
+            moves.append(_Move("approach", approach, np.full(len(approach), t0), -1, p, m.approach_speed_mm_s))
+        first = len(run_in) - 1
+        moves.append(_Move("paint", stroke, stroke_track, pc.path, p, m.paint_speed_mm_s,
+                           paint=(first, first + len(pc.joints_deg) - 1)))
+        retract = off_line(cell, stroke[-1], m.retract_mm, pc.path, "retract", problems)
+        if len(retract) > 1:
+            moves.append(_Move("retract", retract, np.full(len(retract), t1), -1, p, m.approach_speed_mm_s))
+        q, track, at_home = retract[-1], t1, False
+    if not at_home:
+        moves += air_to(home, track, pres, "air move home at the end")
+    if not moves:
+        moves.append(_Move("wait", home[None], np.zeros(1), -1, first_pres, 0.0, 0.0))
+    return _sample(cell, rch, moves, clear, problems)
+
+
+def _sample(cell: CellConfig, rch: Reach, moves: list[_Move], clear: Clearance, problems: list) -> Trajectory:
+    """Time every move, sample it (at most sample_dt_s apart, and exactly where the gun switches), and join the
+    samples into a Trajectory."""
+    dt = cell.motion.sample_dt_s
+    chunks = []
+    t0 = 0.0
+    pending_change = True                        # the first sample states the presentation
+    for mv in moves:
+        if mv.kind == "wait":
+            fn, duration, u_at = hold(cell, mv.joints_deg[0], float(mv.track_mm[0])), mv.wait_s, None
+            pending_change = True
+        else:
+            fn, duration, u_at = time_move(cell, mv.joints_deg, mv.track_mm, mv.speed_mm_s)
+        if duration <= 0.0 and chunks:
+            continue                             # nothing moves; a pending presentation flag goes to the next sample
+        n = max(1, int(np.ceil(duration / dt)))
+        ts = np.linspace(0.0, duration, n + 1) if duration > 0 else np.zeros(1)
+        spray = np.zeros(len(ts), bool)
+        if mv.paint is not None and duration > 0:
+            # times where the TCP arc length passes the piece's first and last sample: sampled exactly
+            fine = np.linspace(0.0, duration, 20 * n + 1)
+            u_fine = np.maximum.accumulate(fn(fine)[4])
+            on, off = np.interp([u_at[mv.paint[0]], u_at[mv.paint[1]]], u_fine, fine)
+            ts = np.unique(np.r_[ts, on, off])
+            # keep steps <= dt: a switch time only splits a step
+            spray = (ts >= on - 1e-9) & (ts <= off + 1e-9)
+        q, track, xyz, speed, _ = fn(ts)
+        chunks.append(dict(t=t0 + ts, q=q, track=track, xyz=xyz, speed=speed, spray=spray,
+                           path=np.where(spray, mv.path_id, -1), pres=mv.presentation,
+                           change=np.zeros(len(ts), bool), flag=pending_change))
+        pending_change = False
+        t0 += duration
+    keep = []
+    for i, c in enumerate(chunks):
+        sel = np.ones(len(c["t"]), bool)
+        if i > 0:
+            sel[0] = False                        # the shared end point of two moves is kept once
+        if c["flag"]:
+            c["change"][np.argmax(sel)] = True
+        keep.append(dict(c, sel=sel))
+    cat = {k: np.concatenate([c[k][c["sel"]] for c in keep])
+           for k in ("t", "q", "track", "xyz", "speed", "change", "spray", "path")}
+    pres = np.concatenate([np.full(int(c["sel"].sum()), c["pres"]) for c in keep])
+    tcp = cell.tcp_poses(cat["q"])                                      # robot base frame
+    to_part = clear.to_part(pres, cat["track"])
+    positions = np.einsum("nij,nj->ni", to_part[:, :3, :3], tcp[:, :3, 3]) + to_part[:, :3, 3]
+    approach = np.einsum("nij,nj->ni", to_part[:, :3, :3], tcp[:, :3, 2])
+    _final_check(clear, cat["q"], cat["track"], pres, cat["spray"], cat["path"], rch, positions, problems)
+    return Trajectory(time_s=cat["t"], path_id=cat["path"].astype(int), positions_mm=positions, approach=approach,
+                      speed_mm_s=cat["speed"], spray=cat["spray"].astype(bool), presentation=pres.astype(int),
+                      presentation_change=cat["change"], joints_deg=cat["q"], tcp_pose_base=tcp,
+                      problems=tuple(dict.fromkeys(problems)), track_mm=cat["track"])
+
+
+def _final_check(clear: Clearance, q, track, pres, spray, path, rch: Reach, positions, problems: list) -> None:
+    """The robot body and the nozzle against the part on the samples actually produced; each hit is listed with the
+    path and pose index nearest it (painting) or the sample index (air, approach, retract), and the link."""
+    if clear.mesh is None:
+        return
+    hits = clear.link_hits(q, pres, track)
+    for p in np.unique(pres):
+        for painting in (False, True):
+            idx = np.flatnonzero((pres == p) & (spray == painting))
+            if len(idx) == 0:
+                continue
+            runs = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
+            bad = sum(int(clear.crossings(clear.nozzles(q[r], p, track[r])).sum()) for r in runs)
+            if bad:
+                problems.append(f"presentation {p}: the nozzle is inside or crosses the part at {bad} "
+                                f"{'painting' if painting else 'air, approach or retract'} samples")
+    for i in np.flatnonzero(hits.any(1)):
+        link = LINKS[int(np.argmax(hits[i]))]
+        if spray[i]:
+            sl = rch.path_slice(int(path[i]))
+            k = int(np.argmin(np.linalg.norm(rch_positions(rch, sl) - positions[i], axis=1)))
+            problems.append(f"path {int(path[i])}: pose {k}: the robot's {link} hits the part")
+        else:
+            problems.append(f"sample {int(i)} (air, approach or retract): the robot's {link} hits the part")
+
+
+def rch_positions(rch: Reach, sl: slice) -> np.ndarray:
+    """(n, 3) pose positions of one path (part frame), from the dense samples that are poses."""
+    pose = rch.dense_positions_mm[rch.dense_is_pose]
+    return pose[sl]

@@ -1,0 +1,226 @@
+"""Geometry of the moves around the painting: Cartesian lines (approach, retract, run-in and run-out), joint-space
+air moves, and the clearance test that keeps the robot body out of the part on them.
+
+Approach and retract lines run along the spray axis; run-in and run-out lines continue a piece's own line before and
+after it (the gun is off there). Lines are solved with the IK nearest the previous posture (robot.ik.nearest) and
+stop where the robot cannot go on continuously. Air moves are linear in joint space (and track). A move that would
+put the robot (robot.body capsules) into the part, or the nozzle across its surface, is replaced by a lifted route:
+back off along the spray axis out of the part's bounding box grown by clearance_mm, go around it through via postures
+on that box, or else through the home posture, come in along the next spray axis; or else it is reported.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..reach import MAX_STEP_DEG, densify
+from ..robot.body import LINKS, body_hits
+from ..robot.cell import CellConfig
+from ..robot.ik import nearest
+
+AIR_JOINT_STEP_DEG = 1.0   # joint step of the joint-space sampling of air moves
+
+
+def _translate_z(T: np.ndarray, d_mm: float) -> np.ndarray:
+    out = T.copy()
+    out[:3, 3] = T[:3, 3] + d_mm * T[:3, 2]
+    return out
+
+
+def line(cell: CellConfig, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray) -> np.ndarray:
+    """Joints (m, 6) of a Cartesian TCP line T0 -> T1 (robot base frame) from posture q0; as far as the robot gets
+    continuously within its limits (>= 1 sample)."""
+    pos, rot, _, _ = densify(np.stack([T0[:3, 3], T1[:3, 3]]), np.stack([T0[:3, :3], T1[:3, :3]]), np.zeros(2),
+                             cell.motion.grid_mm)
+    poses = np.repeat(np.eye(4)[None], len(pos), axis=0)
+    poses[:, :3, :3], poses[:, :3, 3] = rot, pos
+    q, gap = nearest(cell.robot, cell.flange_to_tcp(), poses, q0)
+    q[0] = q0
+    steps = np.r_[0.0, np.abs(np.diff(q, axis=0)).max(1)]
+    bad = np.flatnonzero(~np.isfinite(gap[1:]) | (steps[1:] > MAX_STEP_DEG)) + 1
+    return q[:bad[0]] if len(bad) else q
+
+
+def off_line(cell: CellConfig, q: np.ndarray, distance_mm: float, path: int, what: str, problems: list):
+    """Joints (m, 6) backing off distance_mm along the spray axis from posture q (as far as the robot gets)."""
+    if distance_mm <= 0:
+        return q[None]
+    T = cell.tcp_poses(q)[0]
+    out = line(cell, q, T, _translate_z(T, -distance_mm))
+    got = float(np.linalg.norm(cell.tcp_poses(out[-1])[0, :3, 3] - T[:3, 3]))
+    if got < distance_mm - 1.0:
+        problems.append(f"path {path}: {what} shortened to {got:.0f} mm of {distance_mm:g} mm (robot limits)")
+    return out
+
+
+def run_line(cell: CellConfig, q_end: np.ndarray, q_inner: np.ndarray, distance_mm: float) -> np.ndarray:
+    """Joints (m, 6) of the run-out continuing the TCP line q_inner -> q_end for distance_mm past q_end (the
+    run-in, reversed, when q_end is a piece's first posture and q_inner its second), same orientation."""
+    T, Ti = cell.tcp_poses(np.stack([q_end, q_inner]))
+    d = T[:3, 3] - Ti[:3, 3]
+    if distance_mm <= 0 or np.linalg.norm(d) < 1e-6:
+        return q_end[None]
+    T1 = T.copy()
+    T1[:3, 3] += distance_mm * d / np.linalg.norm(d)
+    return line(cell, q_end, T, T1)
+
+
+def joint_move(cell: CellConfig, qa: np.ndarray, qb: np.ndarray, ta: float = 0.0, tb: float = 0.0):
+    """(m, 6) joint-space line qa -> qb and (m,) track positions ta -> tb, sampled every AIR_JOINT_STEP_DEG and about
+    every grid_mm of TCP travel."""
+    pa, pb = cell.tcp_poses(np.stack([qa, qb]), [ta, tb])[:, :3, 3]
+    n = max(2, int(np.ceil(np.abs(qb - qa).max() / AIR_JOINT_STEP_DEG)) + 1,
+            int(np.ceil(np.linalg.norm(pb - pa) / cell.motion.grid_mm)) + 1)
+    t = np.linspace(0.0, 1.0, n)
+    return qa + t[:, None] * (qb - qa), ta + t * (tb - ta)
+
+
+class Clearance:
+    """The robot against the part mesh (part frame): link capsules (robot.body) and nozzle segment crossings by
+    embree rays, plus an inside test of the nozzle when the mesh is watertight. Without a mesh nothing collides."""
+
+    def __init__(self, mesh, cell: CellConfig, part_to_base: np.ndarray):
+        self.mesh = mesh
+        self.cell = cell
+        self.base_to_part = np.linalg.inv(part_to_base)
+        lo, hi = mesh.bounds if mesh is not None else (np.zeros(3), np.zeros(3))
+        self.lo = lo - cell.motion.clearance_mm                 # the part's bounding box grown by the clearance
+        self.hi = hi + cell.motion.clearance_mm
+        self.centre = (lo + hi) / 2
+
+    def to_part(self, presentation, track_mm) -> np.ndarray:
+        """(m, 4, 4) robot base -> part frame for presentations (m,) or one, and track positions (m,)."""
+        track = np.atleast_1d(np.asarray(track_mm, float))
+        T = np.broadcast_to(self.base_to_part[presentation], (len(track), 4, 4)).copy()
+        if self.cell.track is not None:
+            T[:, :3, 3] += (T[:, :3, :3] @ self.cell.track.axis) * track[:, None]
+        return T
+
+    def exit_distance(self, point: np.ndarray, direction: np.ndarray) -> float:
+        """How far from `point` along unit `direction` the grown bounding box is left (0 if outside)."""
+        if (point <= self.lo).any() or (point >= self.hi).any():
+            return 0.0
+        with np.errstate(divide="ignore"):
+            t = np.where(direction > 0, (self.hi - point) / direction,
+                         np.where(direction < 0, (self.lo - point) / direction, np.inf))
+        return float(t.min())
+
+    def push_out(self, point: np.ndarray) -> np.ndarray:
+        """`point` moved away from the box centre onto the grown bounding box (unchanged if already outside)."""
+        rel = point - self.centre
+        dist = np.linalg.norm(rel)
+        e = rel / dist if dist > 1e-6 else np.array([0.0, 0.0, 1.0])
+        surface = self.exit_distance(self.centre, e)
+        return point if dist >= surface else self.centre + surface * e
+
+    def nozzles(self, joints_deg: np.ndarray, presentation, track_mm=0.0) -> np.ndarray:
+        """(m, 6) -> (m, 3) nozzle positions in the part frame."""
+        p = self.cell.nozzle_positions(joints_deg)
+        T = self.to_part(presentation, np.broadcast_to(track_mm, len(p)))
+        return np.einsum("nij,nj->ni", T[:, :3, :3], p) + T[:, :3, 3]
+
+    def crossings(self, points: np.ndarray) -> np.ndarray:
+        """(m, 3) nozzle polyline in the part frame -> (m,) bool: point inside, or the segment ending there crosses."""
+        bad = np.zeros(len(points), bool)
+        if self.mesh is None or len(points) == 0:
+            return bad
+        if self.mesh.is_watertight:
+            bad |= self.mesh.contains(points)
+        if len(points) > 1:
+            d = np.diff(points, axis=0)
+            length = np.linalg.norm(d, axis=1)
+            use = length > 1e-9
+            if use.any():
+                org, dirs = points[:-1][use], d[use] / length[use, None]
+                loc, ray, _ = self.mesh.ray.intersects_location(org, dirs, multiple_hits=False)
+                if len(ray):
+                    crossing = np.linalg.norm(loc - org[ray], axis=1) <= length[use][ray]
+                    bad[1:][np.flatnonzero(use)[ray[crossing]]] = True
+        return bad
+
+    def link_hits(self, joints_deg: np.ndarray, presentation, track_mm=0.0) -> np.ndarray:
+        """(m, 6) -> (m, 4) bool per link of robot.body.LINKS touching the part."""
+        if self.mesh is None:
+            return np.zeros((len(joints_deg), len(LINKS)), bool)
+        T = self.to_part(presentation, np.broadcast_to(track_mm, len(joints_deg)))
+        return body_hits(self.cell.robot, self.cell.flange_to_nozzle(), self.mesh, joints_deg, T)
+
+    def move_hits(self, joints_deg: np.ndarray, presentation: int, track_mm=0.0) -> bool:
+        if self.mesh is None:
+            return False
+        return bool(self.crossings(self.nozzles(joints_deg, presentation, track_mm)).any()
+                    or self.link_hits(joints_deg, presentation, track_mm).any())
+
+
+def _lift(cell: CellConfig, clear: Clearance, q: np.ndarray, presentation: int, track: float) -> np.ndarray:
+    """Cartesian back-off along the spray axis from posture q until the nozzle leaves the part's grown bounding box
+    (or the robot cannot go further). Returns the line's joints (m, 6)."""
+    T = cell.tcp_poses(q)[0]
+    nozzle = clear.nozzles(q[None], presentation, track)[0]
+    back = -(clear.to_part(presentation, track)[0, :3, :3] @ T[:3, 2])
+    t = clear.exit_distance(nozzle, back)
+    return line(cell, q, T, _translate_z(T, -t)) if t > 0 else q[None]
+
+
+def _via(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, presentation: int, track: float):
+    """A posture halfway between qa and qb with the nozzle pushed out onto the part's grown bounding box, or None."""
+    Ta, Tb = cell.tcp_poses(qa)[0], cell.tcp_poses(qb)[0]
+    na, nb = clear.nozzles(np.stack([qa, qb]), presentation, track)
+    nozzle_part = clear.push_out((na + nb) / 2)
+    P = np.linalg.inv(clear.to_part(presentation, track)[0])
+    nozzle_base = P[:3, :3] @ nozzle_part + P[:3, 3]
+    rel = Rotation.from_matrix(Ta[:3, :3].T @ Tb[:3, :3]).as_rotvec()
+    R = Ta[:3, :3] @ Rotation.from_rotvec(rel / 2).as_matrix()
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = nozzle_base + cell.tool.standoff_mm * R[:, 2]
+    q, gap = nearest(cell.robot, cell.flange_to_tcp(), T[None], (qa + qb) / 2)
+    return q[0] if np.isfinite(gap[0]) else None
+
+
+def _around(cell, clear, qa, qb, presentation, track, depth=3) -> list[np.ndarray] | None:
+    """Joint moves qa -> qb through via postures on the grown bounding box until clear; None if none is found."""
+    direct = joint_move(cell, qa, qb)[0]
+    if not clear.move_hits(direct, presentation, track):
+        return [direct]
+    if depth == 0:
+        return None
+    qm = _via(cell, clear, qa, qb, presentation, track)
+    if qm is None:
+        return None
+    first = _around(cell, clear, qa, qm, presentation, track, depth - 1)
+    second = _around(cell, clear, qm, qb, presentation, track, depth - 1) if first is not None else None
+    return None if second is None else first + second
+
+
+def air(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, presentation: int, ta: float, tb: float,
+        problems: list, what: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Air move (qa, track ta) -> (qb, track tb) that keeps the robot out of the part (see module docstring), as a
+    list of legs (joints (m_i, 6), track (m_i,)); the robot stops between legs, so each leg is timed on its own and
+    no corner is cut. A track move is made first, in the lifted posture when the lift is needed."""
+    direct = joint_move(cell, qa, qb, ta, tb)
+    if not clear.move_hits(direct[0], presentation, direct[1]):
+        return [direct]
+    up_a = _lift(cell, clear, qa, presentation, ta)
+    up_b = _lift(cell, clear, qb, presentation, tb)[::-1]
+    home = np.asarray(cell.home_deg, float)
+    legs_a = [(up_a, np.full(len(up_a), ta))]
+    if tb != ta:                                            # slide along the track lifted, then work at tb
+        legs_a.append(joint_move(cell, up_a[-1], up_a[-1], ta, tb))
+    for middle in (lambda: _around(cell, clear, up_a[-1], up_b[0], presentation, tb),
+                   lambda: _via_home(cell, clear, up_a[-1], up_b[0], home, presentation, tb)):
+        legs = middle()
+        if legs is not None:
+            legs = legs_a + [(leg, np.full(len(leg), tb)) for leg in legs] + [(up_b, np.full(len(up_b), tb))]
+            legs = [leg for leg in legs if len(leg[0]) > 1]
+            if not any(clear.move_hits(q, presentation, t) for q, t in legs):
+                return legs
+    problems.append(f"{what}: no air route clear of the part was found; the robot crosses the part")
+    return [direct]
+
+
+def _via_home(cell, clear, qa, qb, home, presentation, track) -> list[np.ndarray] | None:
+    """qa -> home -> qb, each half around the part as in _around (home is where the robot parks, clear of it)."""
+    first = _around(cell, clear, qa, home, presentation, track)
+    second = _around(cell, clear, home, qb, presentation, track) if first is not None else None
+    return None if second is None else first + second

@@ -1,0 +1,115 @@
+"""Paths made outside ocmg, run through the built-in cell with the real `ocmg run --paths` CLI, must paint what the
+same poses paint on their own (`ocmg simulate --floor`): boxes up to 1.5 m a side and window frames, with
+boustrophedon passes at 100 mm pitch over the five upper faces of each part's bounding box, poses at the deposition
+point, spray normal to the face. Run with -s to print the table the README quotes."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from ocmg.data.paintnet import trajectory_bytes
+from ocmg.paths import Paths
+
+PITCH_MM = 100.0
+SPACING_MM = 10.0
+
+
+def box_mesh(size_mm) -> trimesh.Trimesh:
+    """A solid box standing on z = 0, centred on the z axis."""
+    sx, sy, sz = size_mm
+    return trimesh.creation.box(extents=(sx, sy, sz), transform=trimesh.transformations.translation_matrix(
+        (0.0, 0.0, sz / 2)))
+
+
+def window_mesh(width_mm=1200.0, height_mm=900.0, depth_mm=40.0, bar_mm=80.0) -> trimesh.Trimesh:
+    """An upright window frame (x wide, y deep, z tall) with one horizontal cross bar, standing on z = 0."""
+    w, h, d, b = width_mm, height_mm, depth_mm, bar_mm
+    parts = [((0, 0, b / 2), (w, d, b)), ((0, 0, h - b / 2), (w, d, b)), ((-(w - b) / 2, 0, h / 2), (b, d, h)),
+             ((+(w - b) / 2, 0, h / 2), (b, d, h)), ((0, 0, h / 2), (w, d, b))]
+    boxes = [trimesh.creation.box(extents=e, transform=trimesh.transformations.translation_matrix(c))
+             for c, e in parts]
+    mesh = trimesh.boolean.union(boxes, engine="manifold")
+    mesh.merge_vertices()
+    return mesh
+
+
+def raster_paths(mesh: trimesh.Trimesh) -> Paths:
+    """One boustrophedon path per upper face of the mesh's bounding box (+z, -x, +x, -y, +y): passes PITCH_MM apart,
+    half a pitch in from the edges, poses SPACING_MM apart on the face, approach = -face normal. Passes run along
+    the face's longer horizontal direction (on the top: the longer side)."""
+    lo, hi = mesh.bounds
+    out = []
+    for axis, sign in ((2, 1), (0, -1), (0, 1), (1, -1), (1, 1)):
+        normal = np.eye(3)[axis] * sign
+        others = [k for k in range(3) if k != axis]
+        if axis == 2:
+            along, across = sorted(others, key=lambda k: hi[k] - lo[k], reverse=True)
+        else:
+            along, across = [k for k in others if k != 2][0], 2
+        n_pass = max(1, int(np.ceil((hi[across] - lo[across]) / PITCH_MM - 1e-9)))
+        offsets = lo[across] + (np.arange(n_pass) + 0.5) * (hi[across] - lo[across]) / n_pass
+        n_pose = int(np.ceil((hi[along] - lo[along]) / SPACING_MM)) + 1
+        pts = []
+        for i, off in enumerate(offsets[::-1] if axis != 2 else offsets):
+            s = np.linspace(lo[along], hi[along], n_pose)
+            if i % 2:
+                s = s[::-1]
+            p = np.zeros((n_pose, 3))
+            p[:, axis] = hi[axis] if sign > 0 else lo[axis]
+            p[:, along], p[:, across] = s, off
+            pts.append(p)
+        pts = np.concatenate(pts)
+        out.append((pts, np.tile(-normal, (len(pts), 1))))
+    return Paths.from_list(out)
+
+
+PARTS = {
+    "box_1000x700x1200": lambda: box_mesh((1000, 700, 1200)),
+    "box_1000x1400x600": lambda: box_mesh((1000, 1400, 600)),
+    "box_1500x1000x800": lambda: box_mesh((1500, 1000, 800)),
+    "window_1200x900": window_mesh,
+}
+
+
+def ocmg(*args):
+    return subprocess.run([sys.executable, "-m", "ocmg", *map(str, args)], capture_output=True, text=True,
+                          timeout=900)
+
+
+@pytest.fixture(scope="module")
+def measured(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cell_coverage")
+    parts, paths = root / "parts", root / "paths"
+    parts.mkdir(), paths.mkdir()
+    alone = {}
+    for name, make in PARTS.items():
+        mesh = make()
+        mesh.export(parts / f"{name}.stl")
+        (paths / f"{name}.txt").write_bytes(trajectory_bytes(raster_paths(mesh)))
+        res = ocmg("simulate", parts / f"{name}.stl", paths / f"{name}.txt", "--floor", "--json",
+                   root / f"{name}.json")
+        assert res.returncode == 0, res.stdout + res.stderr
+        alone[name] = json.loads((root / f"{name}.json").read_text())["absolute_coverage"]
+    res = ocmg("run", parts, "--paths", paths, "--out", root / "out", "--units", "mm")
+    assert res.returncode == 0, res.stdout + res.stderr
+    summaries = {name: json.loads((root / "out" / name / "summary.json").read_text()) for name in PARTS}
+    print("\n| part | poses alone | through the cell | unreachable poses | placement |")
+    for name in PARTS:
+        s = summaries[name]
+        print(f"| {name} | {100 * alone[name]:.1f} % | {100 * s['coverage']:.1f} % | {s['unreachable_poses']} | "
+              f"{s.get('placement')} |")
+    return alone, summaries
+
+
+@pytest.mark.parametrize("name", list(PARTS))
+def test_the_cell_paints_what_the_poses_paint(measured, name):
+    alone, summaries = measured
+    s = summaries[name]
+    assert s["coverage"] >= alone[name] - 0.02, (name, alone[name], s["coverage"], s["problems"])
+    assert not any("skipped" in p for p in s["problems"]), s["problems"]
+    for run in s["unreachable"]:
+        assert run["reason"], run
