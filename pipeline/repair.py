@@ -75,7 +75,7 @@ def uncovered_patches(surface: PaintSurface, coverage: Coverage) -> list[np.ndar
 
 
 def patch_directions(surface: PaintSurface, faces: np.ndarray, gun: GunConfig, floor_z_mm: float | None,
-                     tilts_deg: tuple[float, ...], azimuths: int, min_visible: float) -> list[np.ndarray]:
+                     raster: RasterConfig, min_visible: float) -> list[np.ndarray]:
     """Unit spray directions (3,) from which the nozzle, at its stand-off, sees at least min_visible of the patch's
     area, best first: least tilt from the patch's mean normal, then most area seen. Both sides of a two-sided
     surface are tried."""
@@ -83,6 +83,7 @@ def patch_directions(surface: PaintSurface, faces: np.ndarray, gun: GunConfig, f
     centre = surface.centroids_mm[faces]
     mean = (surface.normals[faces] * area[:, None]).sum(axis=0)
     base = mean / np.linalg.norm(mean) if np.linalg.norm(mean) > 1e-9 else surface.normals[faces[0]]
+    tilts_deg, azimuths = raster.tilts_deg, raster.azimuths
     options = []
     for sign in ([1.0, -1.0] if surface.two_sided else [1.0]):
         n = sign * base
@@ -92,7 +93,8 @@ def patch_directions(surface: PaintSurface, faces: np.ndarray, gun: GunConfig, f
                 phi = 2 * math.pi * k / azimuths
                 lean = math.cos(phi) * e1 + math.sin(phi) * e2
                 d = -(math.cos(math.radians(t)) * n + math.sin(math.radians(t)) * lean)
-                seen = nozzle_clear(surface, centre, np.broadcast_to(d, centre.shape), gun.standoff_mm, floor_z_mm)
+                seen = nozzle_clear(surface, centre, np.broadcast_to(d, centre.shape), gun.standoff_mm, floor_z_mm,
+                                    raster.behind * gun.standoff_mm)
                 facing = (surface.normals[faces] @ -d) * sign > 0.1
                 share = float(area[seen & facing].sum() / area.sum())
                 if share >= min_visible:
@@ -101,12 +103,12 @@ def patch_directions(surface: PaintSurface, faces: np.ndarray, gun: GunConfig, f
 
 
 def patch_paths(surface: PaintSurface, faces: np.ndarray, direction: np.ndarray, gun: GunConfig, spacing_mm: float,
-                raster: RasterConfig) -> list[tuple[np.ndarray, np.ndarray]]:
+                floor_z_mm: float | None, raster: RasterConfig) -> list[tuple[np.ndarray, np.ndarray]]:
     """A short raster (one pass where the patch is narrower than the pitch) over the patch along one direction."""
     normals = np.broadcast_to(-direction, (len(faces), 3))
     approach = np.broadcast_to(direction, (len(faces), 3))
     return face_set_paths(surface, faces, normals, approach, gun, even_pitch_mm(gun, raster.ripple), spacing_mm,
-                          raster)
+                          floor_z_mm, raster)
 
 
 def concat_paths(*parts: Paths) -> Paths:
@@ -139,14 +141,13 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, paint: Painter, sim
                 break
             if exhausted[faces].all():
                 continue
-            options = patch_directions(surface, faces, gun, fz, raster.tilts_deg, raster.azimuths,
-                                       config.min_visible)
+            options = patch_directions(surface, faces, gun, fz, raster, config.min_visible)
             k = int(tries[faces].max())
             if k >= len(options):
                 exhausted[faces] = True
                 continue
             tries[faces] = k + 1
-            pieces += patch_paths(surface, faces, options[k], gun, sim.pose_spacing_mm, raster)
+            pieces += patch_paths(surface, faces, options[k], gun, sim.pose_spacing_mm, fz, raster)
             n_patches += 1
         if not pieces:
             break

@@ -30,6 +30,7 @@ class RasterConfig:
     min_region:    regions smaller than this fraction of the footprint area get no passes of their own (their
                    neighbours' overspray or the repair step paints them).
     tilts_deg:     tilts from straight on tried, in order, for faces the gun cannot face squarely.
+    behind:        free room needed behind the nozzle for the gun, in stand-offs.
     azimuths:      lean directions tried per tilt.
     join_turns:    consecutive pieces become one path across gaps up to this many pitches ...
     max_turn_deg:  ... when the spray direction turns by at most this much there.
@@ -42,6 +43,7 @@ class RasterConfig:
     min_region: float = 0.05
     tilts_deg: tuple[float, ...] = (0.0, 25.0, 45.0, 65.0)
     azimuths: int = 8
+    behind: float = 0.5
     join_turns: float = 2.5
     max_turn_deg: float = 30.0
 
@@ -63,17 +65,32 @@ def floor_z(surface: PaintSurface, floor: bool) -> float | None:
     return float(surface.mesh.bounds[0][2]) if floor else None
 
 
+def above_floor(pieces: list[tuple[np.ndarray, np.ndarray]], standoff_mm: float,
+                floor_z_mm: float | None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Pieces cut where the deposition point or the nozzle would be below the floor (a pass's overspray margin past
+    a part's bottom edge); the runs above it are kept, each of at least two poses."""
+    if floor_z_mm is None:
+        return pieces
+    out = []
+    for p, a in pieces:
+        ok = (p[:, 2] >= floor_z_mm) & (p[:, 2] - standoff_mm * a[:, 2] > floor_z_mm)
+        for run in np.split(np.arange(len(p)), np.flatnonzero(np.diff(ok.astype(int))) + 1):
+            if ok[run[0]] and len(run) >= 2:
+                out.append((p[run], a[run]))
+    return out
+
+
 def face_set_paths(surface: PaintSurface, faces: np.ndarray, normals: np.ndarray, approach: np.ndarray,
-                   gun: GunConfig, pitch_mm: float, spacing_mm: float,
+                   gun: GunConfig, pitch_mm: float, spacing_mm: float, floor_z_mm: float | None,
                    config: RasterConfig) -> list[tuple[np.ndarray, np.ndarray]]:
     """One region's faces (indices into surface, with side normals (m, 3) and spray directions (m, 3)) -> its
-    passes pitch_mm apart as serpentine pieces joined where the gun can stay on: [(positions (k, 3),
-    approach (k, 3)), ...]."""
-    pitch = pitch_mm
+    passes pitch_mm apart, kept above the floor, as serpentine pieces joined where the gun can stay on:
+    [(positions (k, 3), approach (k, 3)), ...]."""
     across, along = gun.radii_mm
-    lines = region_passes(surface.centroids_mm[faces], normals, approach, surface.areas_mm2[faces], pitch,
-                          config.margin * along, config.join_gap * 2 * along, spacing_mm, config.smooth * pitch)
-    return join(serpentine(lines), config.join_turns * pitch, config.max_turn_deg, spacing_mm)
+    lines = region_passes(surface.centroids_mm[faces], normals, approach, surface.areas_mm2[faces], pitch_mm,
+                          config.margin * along, config.join_gap * 2 * along, spacing_mm, config.smooth * pitch_mm)
+    lines = [above_floor(segments, gun.standoff_mm, floor_z_mm) for segments in lines]
+    return join(serpentine(lines), config.join_turns * pitch_mm, config.max_turn_deg, spacing_mm)
 
 
 def plan_raster(surface: PaintSurface, gun: GunConfig, floor: bool, spacing_mm: float,
@@ -82,7 +99,9 @@ def plan_raster(surface: PaintSurface, gun: GunConfig, floor: bool, spacing_mm: 
 
     floor: the part rests on a floor at its lowest point (no nozzle below it). spacing_mm: pose spacing along the
     passes (the simulator's pose_spacing_mm, so untimed poses deposit as a timed pass would)."""
-    sides = sprayable_sides(surface, gun.standoff_mm, floor_z(surface, floor), config.tilts_deg, config.azimuths)
+    fz = floor_z(surface, floor)
+    sides = sprayable_sides(surface, gun.standoff_mm, fz, config.tilts_deg, config.azimuths,
+                            config.behind * gun.standoff_mm)
     groups = find_regions(surface, sides)
     across, along = gun.radii_mm
     pitch = even_pitch_mm(gun, config.ripple)
@@ -93,7 +112,7 @@ def plan_raster(surface: PaintSurface, gun: GunConfig, floor: bool, spacing_mm: 
             continue
         used += 1
         pieces += face_set_paths(surface, sides.face[g], sides.normal[g], sides.approach[g], gun, pitch,
-                                 spacing_mm, config)
+                                 spacing_mm, fz, config)
     ordered = join(tour(pieces, gun.standoff_mm), config.join_turns * pitch,
                    config.max_turn_deg, spacing_mm)
     paths = Paths.from_list(ordered)

@@ -2,9 +2,10 @@
 
 A face side is sprayable along a direction when the nozzle, `standoff_mm` back from the face centroid against that
 direction, sees the centroid (one embree segment query through PaintSurface.visible) and, on a floor, stands above
-it. Directions are tried straight on first, then tilted ever further from the normal, so a face gets the smallest
-tilt that works (pocket walls, shelf insides, overhangs only visible at an angle); among the azimuths of one tilt the
-one whose nozzle leans most away from the part's centre wins, so neighbouring faces agree.
+it (with room for the gun behind the nozzle). Directions are tried straight on first, then tilted ever further from
+the normal, so a face gets the smallest tilt that works (pocket walls, shelf insides, overhangs only visible at an
+angle); among the azimuths of one tilt the one with the most free room behind the nozzle wins (then the one leaning
+most away from the part's centre), so neighbouring faces agree and the gun leans out of a pocket, not into it.
 
 Regions: faces whose spray directions fall in the same of 26 direction bins (cube faces, edges and corners, at most
 ~27 degrees off), connected through shared corners. A plane is one region, a gently curved patch a few, a cylinder a
@@ -49,22 +50,34 @@ def perpendicular_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def nozzle_clear(surface: PaintSurface, points_mm: np.ndarray, approach: np.ndarray, standoff_mm: float,
-                 floor_z_mm: float | None) -> np.ndarray:
-    """(n,) bool: a nozzle standoff_mm behind points (n, 3) against approach (n, 3) sees the point (and stands above
-    the floor plane when there is one)."""
+                 floor_z_mm: float | None, behind_mm: float = 0.0) -> np.ndarray:
+    """(n,) bool: a nozzle standoff_mm behind points (n, 3) against approach (n, 3) sees the point, with behind_mm
+    of free room behind it for the gun, and stands above the floor plane when there is one."""
+    reach = standoff_mm + behind_mm
+    ok = surface.visible(points_mm - reach * approach, approach, np.full(len(points_mm), reach))
     nozzles = points_mm - standoff_mm * approach
-    ok = surface.visible(nozzles, approach, np.full(len(points_mm), standoff_mm))
     if floor_z_mm is not None:
         ok &= nozzles[:, 2] > floor_z_mm
     return ok
 
 
+def back_clearance(surface: PaintSurface, nozzles_mm: np.ndarray, approach: np.ndarray, standoff_mm: float,
+                   steps: tuple[float, ...] = (1.0, 2.5, 5.0)) -> np.ndarray:
+    """(n,) how many of the lengths steps x standoff behind each nozzle (against the approach) are free of the part:
+    room for the gun body and the arm behind it."""
+    free = np.zeros(len(nozzles_mm))
+    for k in steps:
+        free += surface.visible(nozzles_mm, -approach, np.full(len(nozzles_mm), k * standoff_mm))
+    return free
+
+
 def sprayable_sides(surface: PaintSurface, standoff_mm: float, floor_z_mm: float | None,
-                    tilts_deg: tuple[float, ...], azimuths: int) -> Sides:
+                    tilts_deg: tuple[float, ...], azimuths: int, behind_mm: float) -> Sides:
     """The sides of the paintable exterior the gun can reach at its stand-off, each with its spray direction.
 
     One-sided surfaces (closed solids) offer the outward side of each exterior face; two-sided ones (open shells)
-    both sides. Sides no direction reaches are left out (the repair step reports what stays unpainted)."""
+    both sides. Sides no direction reaches are left out (the repair step reports what stays unpainted). behind_mm: free
+    room needed behind the nozzle (see nozzle_clear)."""
     faces = np.flatnonzero(surface.exterior)
     signs = [1.0, -1.0] if surface.two_sided else [1.0]
     face = np.concatenate([faces for _ in signs])
@@ -85,8 +98,9 @@ def sprayable_sides(surface: PaintSurface, standoff_mm: float, floor_z_mm: float
         for phi in phis:
             lean = math.cos(phi) * e1[todo] + math.sin(phi) * e2[todo]
             a = -(ct * normal[todo] + st * lean)
-            ok = nozzle_clear(surface, centre[todo], a, standoff_mm, floor_z_mm)
-            score = np.where(ok, np.einsum("ij,ij->i", lean, outward[todo]), -np.inf)
+            ok = nozzle_clear(surface, centre[todo], a, standoff_mm, floor_z_mm, behind_mm)
+            score = np.where(ok, back_clearance(surface, centre[todo] - standoff_mm * a, a, standoff_mm)
+                             + 0.1 * np.einsum("ij,ij->i", lean, outward[todo]), -np.inf)
             better = score > best_score
             best_score[better], best[better] = score[better], a[better]
         found = np.isfinite(best_score)

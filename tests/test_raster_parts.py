@@ -1,0 +1,77 @@
+"""Small parts for the raster planner and repair tests (mm, standing on z = 0), and `ocmg run --planner raster`
+end to end through the default cell on them."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ocmg.data.synth.raster import box, solid
+
+
+def a_box():
+    return box([-250, -175, 0], [250, 175, 400])
+
+
+def a_frame():
+    """A window frame standing upright: 700 x 500 mm, 60 mm bars, 50 mm deep, one crossbar."""
+    outer = box([-350, -25, 0], [350, 25, 500])
+    holes = [box([-290, -30, 60], [290, 30, 220]), box([-290, -30, 280], [290, 30, 440])]
+    return solid([outer], holes)
+
+
+def an_open_shelf():
+    """An open-front shelf 500 x 300 x 400 mm of 20 mm boards, open towards -y, one shelf board."""
+    outer = box([-250, -150, 0], [250, 150, 400])
+    cavities = [box([-230, -160, 20], [230, 130, 190]), box([-230, -160, 210], [230, 130, 380])]
+    return solid([outer], cavities)
+
+
+def a_bent_bracket():
+    """A bent sheet-metal bracket: 3 mm sheet, a 300 x 200 base, a 250 mm web up one side, a 80 mm lip."""
+    t = 3.0
+    return solid([box([0, 0, 0], [300, 200, t]), box([0, 0, 0], [t, 200, 250]), box([300 - t, 0, 0], [300, 200, 80])])
+
+
+def a_pocket_part():
+    """A 500 x 400 x 150 mm block with a 250 x 110 mm pocket 100 mm deep (its walls only visible at an angle)."""
+    return solid([box([-250, -200, 0], [250, 200, 150])], [box([-125, -55, 50], [125, 55, 151])])
+
+
+PARTS = {"box": a_box, "frame": a_frame, "open_shelf": an_open_shelf, "bent_bracket": a_bent_bracket,
+         "pocket_part": a_pocket_part}
+
+
+@pytest.fixture(scope="module")
+def raster_run(tmp_path_factory):
+    """`ocmg run --planner raster` (repair on by default) on two of the parts, through the default cell."""
+    root = tmp_path_factory.mktemp("raster_run")
+    for name in ("box", "pocket_part"):
+        PARTS[name]().export(root / f"{name}.stl")
+    out = root / "programs"
+    result = subprocess.run([sys.executable, "-m", "ocmg", "run", str(root / "box.stl"), str(root / "pocket_part.stl"),
+                             "--planner", "raster", "--out", str(out)], capture_output=True, text=True, timeout=900)
+    return out, result
+
+
+def test_raster_run_writes_programs_with_the_repair_in_the_summary(raster_run):
+    out, result = raster_run
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "raster (geometric), repair to 97 % coverage" in result.stdout
+    for name in ("box", "pocket_part"):
+        summary = json.loads((out / name / "summary.json").read_text())
+        assert summary["plan"]["planner"] == "raster" and summary["n_paths"] >= 3
+        log = summary["repair"]
+        assert log["target"] == 0.97 and log["coverage_after"] == summary["coverage"]
+        assert summary["n_paths"] >= log["paths_added"] >= 0
+        rows = (out / name / "paths.txt").read_text().split()
+        assert len({r.split(";")[-1] for r in rows if ";" in r}) == summary["n_paths"]  # every path exported
+
+
+def test_raster_run_reaches_the_coverage_target_through_the_cell(raster_run):
+    out, result = raster_run
+    assert result.returncode == 0, result.stdout + result.stderr
+    for name in ("box", "pocket_part"):
+        summary = json.loads((out / name / "summary.json").read_text())
+        assert summary["coverage"] >= 0.97, (name, summary["repair"])
