@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from .fileformats import FormatProblem, check_ply, read_pcd
+
 MM_PER_UNIT = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "inch": 25.4}
 MESH_SUFFIXES = {".obj", ".stl", ".ply", ".off", ".glb", ".gltf"}
 CLOUD_SUFFIXES = {".pcd", ".xyz"}
@@ -40,12 +42,16 @@ class IngestError(ValueError):
 class IngestConfig:
     """units: force the file's unit (mm, cm, m, inch); None to read or infer it.
     typical_size_mm: the size range of painting-cell parts used to infer units from the bounding box.
-    max_faces / max_file_mb: larger inputs are refused rather than stalling a batch."""
+    max_faces / max_file_mb: larger inputs are refused rather than stalling a batch.
+    min_cloud_points / min_extent_mm: smaller scans and parts are refused rather than planned (a scan of three
+    points is a broken file, not a part)."""
 
     units: str | None = None
     typical_size_mm: tuple[float, float] = (100.0, 3000.0)
     max_faces: int = 2_000_000
     max_file_mb: float = 512.0
+    min_cloud_points: int = 500
+    min_extent_mm: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -133,13 +139,8 @@ def _load_geometry(path: Path):
             raise IngestError(path, f"unreadable XYZ point cloud ({err})") from None
         return None, data, []
     if suffix == ".pcd":
-        from .sample import _open3d
-
-        cloud = _open3d().io.read_point_cloud(str(path), format="pcd")
-        points = np.asarray(cloud.points, float)
-        if len(points) == 0:
-            raise IngestError(path, "unreadable or empty PCD point cloud")
-        return None, points, []
+        return _load_pcd(path)
+    ply_counts = _checked(path, check_ply) if suffix == ".ply" else {}
     file_type = "stl" if suffix == ".stl" else suffix[1:]
     try:
         with open(path, "rb") as fh:
@@ -147,6 +148,10 @@ def _load_geometry(path: Path):
     except Exception as err:
         raise IngestError(path, f"unreadable {suffix[1:].upper()} file ({type(err).__name__}: {err})") from None
     log = []
+    if "vertex" in ply_counts and isinstance(loaded, (trimesh.Trimesh, trimesh.PointCloud)) \
+            and len(loaded.vertices) != ply_counts["vertex"]:
+        raise IngestError(path, f"the header promises {ply_counts['vertex']} vertices, {len(loaded.vertices)} "
+                                "were read")
     if isinstance(loaded, trimesh.Scene):
         meshes = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh) and len(g.faces)]
         clouds = [g for g in loaded.dump() if isinstance(g, trimesh.PointCloud)]
@@ -168,6 +173,44 @@ def _load_geometry(path: Path):
             raise IngestError(path, "the mesh has no faces")
         return loaded, None, log
     raise IngestError(path, f"unsupported content ({type(loaded).__name__})")
+
+
+def _checked(path: Path, check):
+    """check(file bytes), a FormatProblem turned into an IngestError naming the file."""
+    try:
+        return check(path.read_bytes())
+    except FormatProblem as err:
+        raise IngestError(path, str(err)) from None
+
+
+def _load_pcd(path: Path):
+    """PCD -> (None, points, log): its header checked against its data; points PCD marks as missing (NaN) dropped."""
+    points, promised = _checked(path, read_pcd)
+    if points is None:  # binary_compressed: checked, then decompressed by open3d
+        from .sample import _open3d
+
+        cloud = _open3d().io.read_point_cloud(str(path), format="pcd", remove_nan_points=False,
+                                              remove_infinite_points=False)
+        points = np.asarray(cloud.points, float)
+        if len(points) != promised:
+            raise IngestError(path, f"the PCD header promises {promised} points, {len(points)} were read")
+    missing = ~np.isfinite(points).all(axis=1)
+    log = []
+    if missing.any():
+        points = points[~missing]
+        log.append(f"dropped {int(missing.sum())} points marked missing (NaN) in the PCD")
+    return None, points, log
+
+
+def _check_cloud(path: Path, points_mm: np.ndarray, config: IngestConfig) -> None:
+    """A scan must have enough points spread over a surface: not a handful, not a line."""
+    if len(points_mm) < config.min_cloud_points:
+        raise IngestError(path, f"a scan of {len(points_mm)} points, fewer than the {config.min_cloud_points} "
+                                "needed to plan a part")
+    sample = points_mm[:: max(1, len(points_mm) // 20000)]
+    spread = np.linalg.svd(sample - sample.mean(axis=0), compute_uv=False)
+    if spread[1] <= 1e-3 * spread[0]:
+        raise IngestError(path, "the scan's points lie on a line, not on a surface")
 
 
 def _repair(mesh: trimesh.Trimesh, log: list[str]) -> trimesh.Trimesh:
@@ -220,6 +263,8 @@ def ingest(path, config: IngestConfig = IngestConfig()) -> Part:
     coords = np.asarray(mesh.vertices if mesh is not None else points, float)
     if coords.size == 0:
         raise IngestError(path, "the file holds no vertices")
+    if mesh is not None and (mesh.faces.min() < 0 or mesh.faces.max() >= len(coords)):
+        raise IngestError(path, f"face indices outside the {len(coords)} vertices")
     if not np.isfinite(coords).all():
         raise IngestError(path, f"{int((~np.isfinite(coords)).any(axis=1).sum())} vertices have NaN or infinite "
                                 "coordinates")
@@ -247,6 +292,11 @@ def ingest(path, config: IngestConfig = IngestConfig()) -> Part:
         points_mm = None
     else:
         points_mm = coords * scale
+        _check_cloud(path, points_mm, config)
         log.append(f"scanned point cloud with {len(points_mm)} points (no mesh)")
+    size_mm = float(np.ptp(mesh.vertices if mesh is not None else points_mm, axis=0).max())
+    if size_mm < config.min_extent_mm:
+        raise IngestError(path, f"the part is {size_mm:.3g} mm across in {units}, smaller than "
+                                f"{config.min_extent_mm:g} mm (pass --units if the unit is wrong)")
     return Part(name=safe_name(path.stem), source=str(path), mesh=mesh, points_mm=points_mm,
                 units=units, units_reason=reason, log=tuple(log))

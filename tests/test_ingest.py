@@ -139,3 +139,60 @@ def test_every_real_part_is_read_or_refused_clearly():
         assert part.mesh is not None and len(part.mesh.faces) > 0
         assert np.isfinite(part.mesh.vertices).all()
         assert any(line.startswith("units:") for line in part.log)
+
+
+PCD_HEADER = ("# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH {n}\nHEIGHT 1\n"
+              "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA {kind}\n")
+
+
+def scan_points(n=2000):
+    return trimesh.sample.sample_surface(box(), n, seed=1)[0]
+
+
+def test_a_scan_whose_data_disagrees_with_its_header_is_refused(tmp_path):
+    """The issue's case: a PCD promising 3 points with a short data line was planned into 31 paths."""
+    short = tmp_path / "short.pcd"
+    short.write_text(PCD_HEADER.format(n=3, kind="ascii") + "0 0 0\n1000 0\n0 500 0\n")
+    with pytest.raises(IngestError, match="line 2 has 2 values, the header promises 3") as err:
+        ingest(short)
+    assert str(short) in str(err.value)
+    pts = scan_points()
+    missing = tmp_path / "missing.pcd"
+    missing.write_text(PCD_HEADER.format(n=2001, kind="ascii") + "".join(f"{x} {y} {z}\n" for x, y, z in pts))
+    with pytest.raises(IngestError, match="promises 2001 points, the file holds 2000 data lines"):
+        ingest(missing)
+    binary = tmp_path / "binary.pcd"
+    binary.write_bytes(PCD_HEADER.format(n=2000, kind="binary").encode() + pts.astype("<f4").tobytes()[:-4])
+    with pytest.raises(IngestError, match="promises 2000 points of 12 bytes, the file holds 23996 bytes"):
+        ingest(binary)
+    ply = trimesh.PointCloud(pts).export(file_type="ply").replace(b"element vertex 2000", b"element vertex 999999999")
+    (tmp_path / "huge.ply").write_bytes(ply)
+    with pytest.raises(IngestError, match="promises 999999999 vertex"):
+        ingest(tmp_path / "huge.ply")
+    text = box().export(file_type="ply", encoding="ascii").replace(b"element face 12", b"element face 13")
+    (tmp_path / "ascii.ply").write_bytes(text)
+    with pytest.raises(IngestError, match="promises 21 data lines .* holds 20"):
+        ingest(tmp_path / "ascii.ply")
+
+
+def test_pcd_binary_and_missing_points(tmp_path):
+    pts = scan_points()
+    pts[:5] = np.nan  # organised scans mark missing measurements with NaN
+    f = tmp_path / "organised.pcd"
+    f.write_bytes(PCD_HEADER.format(n=2000, kind="binary").encode() + pts.astype("<f4").tobytes())
+    part = ingest(f)
+    assert part.points_mm.shape == (1995, 3) and "dropped 5 points marked missing" in "\n".join(part.log)
+
+
+def test_too_few_points_a_line_or_a_speck_is_refused(tmp_path):
+    pts = scan_points()
+    np.savetxt(tmp_path / "three.xyz", pts[:3])
+    with pytest.raises(IngestError, match="a scan of 3 points, fewer than the 500"):
+        ingest(tmp_path / "three.xyz")
+    line = np.outer(np.linspace(0, 800, 1000), [1.0, 0.5, 0.2])
+    np.savetxt(tmp_path / "line.xyz", line)
+    with pytest.raises(IngestError, match="lie on a line"):
+        ingest(tmp_path / "line.xyz")
+    box((2.0, 1.0, 1.0)).export(tmp_path / "speck.stl")
+    with pytest.raises(IngestError, match="2 mm across in mm, smaller than 10 mm"):
+        ingest(tmp_path / "speck.stl", IngestConfig(units="mm"))

@@ -194,5 +194,7 @@ def read_toml(path: Path, what: str) -> dict:
     with open(path, "rb") as fh:
         try:
             return tomllib.load(fh)
-        except tomllib.TOMLDecodeError as err:
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
             raise ValueError(f"{path}: not valid TOML: {err}") from None
+        except RecursionError:
+            raise ValueError(f"{path}: not valid TOML: nested too deeply") from None
