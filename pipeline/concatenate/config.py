@@ -25,7 +25,9 @@ class ConcatConfig:
                            segments' estimated noise).
     filter_redundant:      greedily drop segments closer than the filter distance (24-D L2) to another segment
                            of the same mask (the network predicts overlapping copies).
-    filter_distance_nu:    that distance (the reference's 0.1), or its floor when filter_noise_factor is set.
+    filter_distance_nu:    that distance (the reference's 0.1), or its floor when filter_noise_factor is set
+                           (0.05: passes 0.05 n.u. apart, as a window frame's concentric loops, are 0.1 apart in
+                           24-D and must both stay).
     filter_noise_factor:   None: the fixed distance. Else the distance is at least this many times the expected
                            distance of two noisy copies of one segment, sqrt(2 lam 6) * sigma, sigma estimated
                            from the segments' own straightness (noise_sigma_nu); capped at filter_max_nu.
@@ -66,7 +68,7 @@ class ConcatConfig:
     relabel: bool = True
     link_noise_factor: float = 6.0
     filter_redundant: bool = True
-    filter_distance_nu: float = 0.1
+    filter_distance_nu: float = 0.05
     filter_noise_factor: float | None = 1.3
     filter_max_nu: float = 0.25
     knn: int = 20
@@ -113,7 +115,7 @@ class ConcatConfig:
         return asdict(self)
 
 
-_REFERENCE = dict(relabel=False, filter_noise_factor=None, knn=5, chaining="branching", denoise_factor=None)
+_REFERENCE = dict(relabel=False, filter_distance_nu=0.1, filter_noise_factor=None, knn=5, chaining="branching", denoise_factor=None)
 PRESETS = {
     "default": ConcatConfig(),
     # the reference's graph (5.3) with the paper's cost equation, leftover chains spliced or kept (before issue 9)

@@ -99,7 +99,14 @@ def assignment_chains(n_nodes: int, src: np.ndarray, dst: np.ndarray, cost: np.n
 def _assign(n_nodes: int, src: np.ndarray, dst: np.ndarray, cost: np.ndarray, unmatched_cost: float
             ) -> list[list[int]]:
     """Chains from linear_sum_assignment of ends to starts on the dense (n, n) cost, non-links and links at or above
-    unmatched_cost left unmade; each cycle is cut at its dearest link."""
+    unmatched_cost left unmade.
+
+    The assignment closes cycles a path only passes through: a path that comes back to where it was before (a
+    loop around a frame, then a second loop) has two ends wanting one start, and closing the loop is cheaper than
+    leaving an end free. So links out of or into a cycle are taken first, cheapest first, where they connect it to
+    another cycle or to a free chain end or start (the cycle is cut next to that link); a cycle with no such link is
+    cut at its dearest link.
+    """
     dense = np.full((n_nodes, n_nodes), float(unmatched_cost))
     np.minimum.at(dense, (src, dst), cost)
     rows, cols = linear_sum_assignment(dense)
@@ -108,6 +115,9 @@ def _assign(n_nodes: int, src: np.ndarray, dst: np.ndarray, cost: np.ndarray, un
     succ[rows[linked]] = cols[linked]
     pred = np.full(n_nodes, -1)
     pred[succ[succ >= 0]] = np.flatnonzero(succ >= 0)
+    cycle = _cycle_ids(succ)
+    if (cycle >= 0).any():
+        _open_cycles(succ, pred, cycle, src, dst, cost, unmatched_cost)
     seen = np.zeros(n_nodes, bool)
     chains = []
 
@@ -121,14 +131,66 @@ def _assign(n_nodes: int, src: np.ndarray, dst: np.ndarray, cost: np.ndarray, un
 
     for start in np.flatnonzero(pred < 0):
         chains.append(walk(start))
-    for node in range(n_nodes):  # what is left lies on cycles
+    for node in range(n_nodes):  # what is left lies on cycles nothing connects
         if not seen[node]:
-            cycle = [node]
-            while succ[cycle[-1]] != node:
-                cycle.append(int(succ[cycle[-1]]))
-            cut = int(np.argmax(dense[cycle, np.roll(cycle, -1)]))  # drop the link cycle[cut] -> cycle[cut + 1]
-            chains.append(walk(cycle[(cut + 1) % len(cycle)]))
+            ring = [node]
+            while succ[ring[-1]] != node:
+                ring.append(int(succ[ring[-1]]))
+            cut = int(np.argmax(dense[ring, np.roll(ring, -1)]))  # drop the link ring[cut] -> ring[cut + 1]
+            chains.append(walk(ring[(cut + 1) % len(ring)]))
     return chains
+
+
+def _open_cycles(succ, pred, cycle, src, dst, cost, max_cost) -> None:
+    """Connect the cycles of succ/pred (cycle: (n,) id, -1 off cycles) in place through links w -> v (cheapest
+    first) where w is a free end or on a closed cycle (cut after w) and v a free start or on another closed cycle
+    (cut before v), never closing a new cycle."""
+    closed = np.ones(int(cycle.max()) + 1, bool)
+    touch = ((cycle[src] >= 0) | (cycle[dst] >= 0)) & (cycle[src] != cycle[dst]) & (cost < max_cost)
+    for e in np.flatnonzero(touch)[np.argsort(cost[touch], kind="stable")]:
+        w, v = int(src[e]), int(dst[e])
+        w_cut = cycle[w] >= 0 and closed[cycle[w]]
+        v_cut = cycle[v] >= 0 and closed[cycle[v]]
+        if not (w_cut or succ[w] < 0) or not (v_cut or pred[v] < 0):
+            continue
+        if not (w_cut or v_cut) and _head(pred, w) == v:
+            continue  # would close a chain on itself
+        if w_cut:
+            pred[succ[w]], succ[w] = -1, -1
+            closed[cycle[w]] = False
+        if v_cut:
+            succ[pred[v]], pred[v] = -1, -1
+            closed[cycle[v]] = False
+        if _head(pred, w) == v:
+            continue  # v's cycle was w's: cut open, not relinked
+        succ[w], pred[v] = v, w
+
+
+def _head(pred: np.ndarray, node: int) -> int:
+    """The first node of node's chain (pred walk; pred must have no cycle through node)."""
+    seen = 0
+    while pred[node] >= 0 and seen <= len(pred):
+        node, seen = int(pred[node]), seen + 1
+    return node
+
+
+def _cycle_ids(succ: np.ndarray) -> np.ndarray:
+    """(n,) int: for each node on a cycle of the successor map succ (-1: no successor) its cycle's id 0.., else -1."""
+    n = len(succ)
+    ids = np.full(n, -1)
+    state = np.zeros(n, int)  # 0 new, 1 on the current walk, 2 done
+    n_cycles = 0
+    for start in range(n):
+        walk, node = [], start
+        while node >= 0 and state[node] == 0:
+            state[node] = 1
+            walk.append(node)
+            node = succ[node]
+        if node >= 0 and state[node] == 1:  # the walk closed a cycle at node
+            ids[walk[walk.index(node):]] = n_cycles
+            n_cycles += 1
+        state[walk] = 2
+    return ids
 
 
 def branching_chains(n_nodes: int, src: np.ndarray, dst: np.ndarray, cost: np.ndarray,
