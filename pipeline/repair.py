@@ -173,13 +173,13 @@ def cell_painter(surface: PaintSurface, mesh: trimesh.Trimesh, cell: CellConfig,
     their poses dropped), retimed and simulated."""
     def paint(candidates: Paths) -> tuple[Paths, np.ndarray]:
         simple = simplify(candidates, rdp)
-        got = reach(simple, cell, bounds)
+        got = reach(simple, cell, bounds, mesh)
         share = [got.reachable[got.path_slice(i)].mean() for i in range(simple.n_paths)]
         kept = Paths.from_list([p for p, f in zip(simple, share) if f >= min_reachable])
         if kept.n_paths == 0:
             return kept, np.zeros(surface.n_faces)
         if kept.n_paths < simple.n_paths:
-            got = reach(kept, cell, bounds)
+            got = reach(kept, cell, bounds, mesh)
         timed = retime(kept, got, cell, mesh)
         return kept, simulate_trajectory(surface, timed.positions_mm, timed.approach, timed.time_s, timed.spray,
                                          sim).thickness_um
@@ -208,7 +208,7 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
     added, _, rounds, exhausted = repair_rounds(surface, coverage, painter, sim, gun, config, raster)
     if added:
         paths = concat_paths(paths, *added)
-        reached = reach(paths, cell, bounds)
+        reached = reach(paths, cell, bounds, mesh)
         trajectory = retime(paths, reached, cell, mesh)
         problems = tuple(trajectory.problems) + tuple(verify(trajectory, cell))
         final = simulate_trajectory(surface, trajectory.positions_mm, trajectory.approach, trajectory.time_s,

@@ -111,7 +111,7 @@ def plan_paths(part: Part, settings: RunSettings, surface: PaintSurface | None =
     if settings.planner == "raster":
         if surface is None:
             raise ValueError("the raster planner needs the part's surface: give a mesh, not a point cloud")
-        return plan_raster(surface, settings.sim.gun, settings.sim.floor, settings.sim.pose_spacing_mm,
+        return plan_raster(surface, settings.cell.tool.gun, settings.sim.floor, settings.sim.pose_spacing_mm,
                            settings.raster)
     if settings.paths_dir is not None:
         file = Path(settings.paths_dir) / f"{Path(part.source).stem}.txt"
@@ -175,7 +175,7 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
         lap("simulate")
     if coverage is not None and settings.repair is not None:
         repaired = repair(surface, part.mesh, simple, reached, trajectory, tuple(problems), coverage, settings.cell,
-                          bounds, settings.sim, settings.rdp, settings.sim.gun, settings.repair, settings.raster)
+                          bounds, settings.sim, settings.rdp, settings.cell.tool.gun, settings.repair, settings.raster)
         simple, reached, trajectory, coverage = repaired.paths, repaired.reached, repaired.trajectory, repaired.coverage
         problems = list(repaired.problems)
         lap("repair")

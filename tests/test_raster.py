@@ -94,5 +94,5 @@ def test_raster_plan_covers_the_paintable_exterior(name):
     surface = PaintSurface(PARTS[name](), SIM)
     paths, info = plan_raster(surface, SIM.gun, True, SIM.pose_spacing_mm)
     coverage = simulate_paths(surface, paths, SIM)
-    assert coverage.absolute_coverage >= 0.95, (name, info)
+    assert coverage.absolute_coverage >= 0.97, (name, info)
     assert info["n_paths"] == paths.n_paths >= 1

@@ -1,0 +1,90 @@
+"""Coverage-driven repair: uncovered patches, directions, rounds (poses alone), reporting what no direction reaches,
+and `ocmg run --paths` with a path deleted, repaired through the default cell."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ocmg.data.paintnet import trajectory_bytes
+from ocmg.data.synth.raster import box, solid
+from ocmg.paths import Paths
+from ocmg.raster import RasterConfig, plan_raster
+from ocmg.repair import RepairConfig, patch_directions, repair_poses, uncovered_patches
+from ocmg.simulate import PaintSurface, SimConfig, coverage_figures, simulate_paths
+
+from test_raster_parts import a_box, a_frame, a_pocket_part
+
+SIM = SimConfig(floor=True, target_um=5.0)  # a fixed target: the same threshold before and after repair
+
+
+def _without_longest_path(paths: Paths) -> Paths:
+    drop = int(np.argmax(paths.lengths_mm()))
+    return Paths.from_list([p for i, p in enumerate(paths) if i != drop])
+
+
+def test_uncovered_faces_form_one_patch_per_connected_area():
+    surface = PaintSurface(a_box(), SIM)
+    x = surface.centroids_mm[:, 0]
+    thickness = np.where((np.abs(x) > 240) & (surface.centroids_mm[:, 2] > 100), 0.0, 20.0)
+    patches = uncovered_patches(surface, coverage_figures(surface, thickness, SIM))
+    assert len(patches) == 2
+    assert sorted(np.sign(x[p]).mean() for p in patches) == [-1.0, 1.0]
+
+
+def test_a_patch_is_sprayed_from_where_the_nozzle_sees_it():
+    surface = PaintSurface(a_box(), SIM)
+    top = np.flatnonzero(surface.normals[:, 2] > 0.9)
+    directions = patch_directions(surface, top, SIM.gun, 0.0, RasterConfig(), 0.5)
+    np.testing.assert_allclose(directions[0], [0.0, 0.0, -1.0], atol=1e-9)  # straight down first
+    assert all(d[2] < 0 for d in directions)  # never from below the top face
+
+
+@pytest.mark.parametrize("make", [a_box, a_frame, a_pocket_part], ids=["box", "frame", "pocket_part"])
+def test_repair_lifts_a_plan_with_a_path_deleted_above_the_target(make):
+    surface = PaintSurface(make(), SIM)
+    paths, _ = plan_raster(surface, SIM.gun, True, SIM.pose_spacing_mm)
+    cut = _without_longest_path(paths)
+    fixed, log = repair_poses(surface, cut, SIM, SIM.gun, RepairConfig(target=0.97))
+    assert log["coverage_before"] < 0.97 <= log["coverage_after"], log
+    assert log["paths_added"] == fixed.n_paths - cut.n_paths >= 1
+    assert simulate_paths(surface, fixed, SIM).absolute_coverage == pytest.approx(log["coverage_after"], abs=1e-4)
+    np.testing.assert_array_equal(fixed.positions_mm[:len(cut.positions_mm)], cut.positions_mm)  # plan kept
+
+
+def test_a_plan_on_target_is_left_alone():
+    surface = PaintSurface(a_box(), SIM)
+    paths, _ = plan_raster(surface, SIM.gun, True, SIM.pose_spacing_mm)
+    fixed, log = repair_poses(surface, paths, SIM, SIM.gun)
+    assert log["paths_added"] == 0 and log["rounds"] == [] and fixed.n_paths == paths.n_paths
+
+
+def test_what_no_direction_reaches_is_reported_with_its_area():
+    """A 25 mm slot 120 mm deep: its walls are visible from outside, but no nozzle at 120 mm fits in front of them."""
+    part = solid([box([-200, -150, 0], [200, 150, 200])], [box([-150, -12.5, 80], [150, 12.5, 201])])
+    surface = PaintSurface(part, SIM)
+    paths, _ = plan_raster(surface, SIM.gun, True, SIM.pose_spacing_mm)
+    fixed, log = repair_poses(surface, paths, SIM, SIM.gun, RepairConfig(target=0.999))
+    left = log["patches_left"]
+    assert log["coverage_after"] < 0.999 and left["count"] >= 1 and left["area_mm2"] > 1000
+    deep = [p for p in left["largest"] if p["centre_mm"][2] < 170 and abs(p["centre_mm"][1]) < 13]
+    assert deep and all(p["reason"].startswith("no direction reaches it") for p in deep)
+    assert log["coverage_after"] >= log["coverage_before"]
+
+
+def test_run_repairs_ready_made_paths_with_a_path_deleted_through_the_cell(tmp_path):
+    part = a_box()
+    part.export(tmp_path / "box.stl")
+    surface = PaintSurface(part, SimConfig(floor=True))
+    paths, _ = plan_raster(surface, SIM.gun, True, SIM.pose_spacing_mm)
+    (tmp_path / "paths").mkdir()
+    (tmp_path / "paths" / "box.txt").write_bytes(trajectory_bytes(_without_longest_path(paths)))
+    out = tmp_path / "programs"
+    result = subprocess.run([sys.executable, "-m", "ocmg", "run", str(tmp_path / "box.stl"), "--paths",
+                             str(tmp_path / "paths"), "--out", str(out)], capture_output=True, text=True, timeout=900)
+    assert result.returncode == 0, result.stdout + result.stderr
+    summary = json.loads((out / "box" / "summary.json").read_text())
+    log = summary["repair"]
+    assert log["coverage_before"] < 0.97 <= log["coverage_after"] == summary["coverage"], log
+    assert log["paths_added"] >= 1 and summary["n_paths"] == paths.n_paths - 1 + log["paths_added"]
