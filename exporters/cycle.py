@@ -5,12 +5,12 @@ type, speed, stop point, gun switching and presentation of each, plus the helper
 Targets are the trajectory's own samples (every ~10 mm while painting at 250 mm/s), so a controller replays the
 timed path that was simulated; repeats of one posture (the robot standing still while the part is re-presented)
 collapse into one target with a dwell. The move arriving at a target is
-  paint     (linear, paint speed) between two painting samples,
-  approach  (linear, approach speed) where the TCP slides along its own spray axis at a fixed orientation
-            (the approach and retract lines of retime),
+  paint     (linear, paint speed) between two painting samples, and on linear moves at a fixed orientation that
+            are no faster than the paint speed (run-in and run-out on the stroke's line),
+  approach  (linear, approach speed) other linear moves at a fixed orientation (approach and retract lines),
   air       (joint move, air speed) everywhere else (joint-space air moves, the way home).
-The gun switches on when the robot arrives at the first sample of a stroke and off when it arrives at its last.
-Every one of those is a stop point (retime times every move rest to rest), so the switching is exact.
+The gun switches on when the robot reaches the first sample of a stroke and off when it reaches its last, on the
+fly where the motion has a run-in: the formats with path-synchronous triggers switch there without stopping.
 """
 from __future__ import annotations
 
@@ -97,18 +97,18 @@ def cycle_of(program) -> Cycle:
     pos = t.positions_mm[keep]
     rot = rot_part[keep]
     move = np.full(len(keep), AIR)
-    d = np.diff(pos, axis=0)
-    step = np.linalg.norm(d, axis=1)
-    z_prev = rot[:-1, :, 2]
-    along = np.abs(np.einsum("ij,ij->i", d, z_prev)) >= step * (1 - 1e-6)
     rel = np.einsum("nji,njk->nik", rot[:-1], rot[1:])
     angle = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
     same_pres = np.diff(t.presentation[keep]) == 0
-    move[1:][same_pres & (angle < _SAME_ORIENTATION_RAD) & along] = APPROACH
-    move[1:][spray[1:] & prev_spray[1:] & same_path[1:]] = PAINT
     m = cell.motion
+    # Fastest sampled TCP speed on the way to each target: a linear move no faster than the paint speed (a run-in
+    # or run-out on the stroke's line, coming up to speed before the gun switches) is timed at the paint speed.
+    peak = np.maximum(t.speed_mm_s[keep], np.r_[0.0, t.speed_mm_s[last[:-1]]])
+    linear = same_pres & (angle < _SAME_ORIENTATION_RAD)
+    move[1:][linear] = np.where(peak[1:][linear] <= 1.01 * m.paint_speed_mm_s, PAINT, APPROACH)
+    move[1:][spray[1:] & prev_spray[1:] & same_path[1:]] = PAINT
     speed = np.array([m.paint_speed_mm_s, m.approach_speed_mm_s, m.air_speed_mm_s])[move]
-    stop = (t.speed_mm_s[keep] < _AT_REST_MM_S) | gun_on | gun_off | change | (dwell > 0)
+    stop = (t.speed_mm_s[keep] < _AT_REST_MM_S) | change | (dwell > 0)
     stop[-1] = True
 
     names, columns = [], []

@@ -5,8 +5,9 @@ of their presentation (`UF : p + 1`; the frames' values, the part frame in the r
 comments at the top of the main program, to be taught as UFRAME[p + 1]) with the gun tool `UT : 1`, `CONFIG` from
 the IK branch ('F/N U/D T/B, turn1, turn4, turn6'), W, P, R degrees (fixed X, Y, Z) and the external axes E1
 (turntable degrees) and E2 (linear track mm) where the cell has them. Painting and approach moves are
-`L P[i] <v>mm/sec CNT<n>`, air moves `J P[i] <pct>% CNT<n>`, stop points `FINE`; the gun switches with `DO[n]=ON`
-/ `OFF` right after the FINE move that reaches the first or last sample of a stroke. Above `max_lines` motion
+`L P[i] <v>mm/sec CNT<n>`, air moves `J P[i] <pct>% CNT<n>`, stop points `FINE`; the gun switches path-synchronously
+with the TIME BEFORE option `TB .00sec,DO[n]=ON` / `OFF` on the move that reaches the first or last sample of a
+stroke. Above `max_lines` motion
 lines the job is split into programs `<NAME>_1`, `<NAME>_2`, ... that the main program `<NAME>` CALLs in order.
 """
 from __future__ import annotations
@@ -96,7 +97,7 @@ def fanuc_ls(program, options) -> dict[str, bytes]:
                 f"\tX = {number(p[0], 3)} mm,\tY = {number(p[1], 3)} mm,\tZ = {number(p[2], 3)} mm,\n"
                 f"\tW = {number(a[0], 4)} deg,\tP = {number(a[1], 4)} deg,\tR = {number(a[2], 4)} deg{extra}\n}};")
 
-    # Lines per target: one motion, at most a comment, a DO, a WAIT and a UFRAME_NUM.
+    # Lines per target: one motion, at most two comments, a WAIT and a UFRAME_NUM.
     parts = chunks(len(c), max(1, (options["max_lines"] - 4) // 5))
     programs: list[tuple[str, list[str], list[str]]] = []
     for part_no, rng in enumerate(parts, start=1):
@@ -113,12 +114,12 @@ def fanuc_ls(program, options) -> dict[str, bytes]:
                 body.append(f"UFRAME_NUM={p + 1} ;")
                 frame = p
             term = "FINE" if c.stop[i] else f"CNT{options['cnt']}"
+            # TIME BEFORE 0 s: the output switches as the robot passes the point, also in a CNT corner.
+            tb = f" TB .00sec,DO[{out}]={'ON' if c.gun_on[i] else 'OFF'}" if c.gun_on[i] or c.gun_off[i] else ""
             if c.move[i] == AIR:
-                body.append(f"J P[{k}] {options['joint_percent']}% {term} ;")
+                body.append(f"J P[{k}] {options['joint_percent']}% {term}{tb} ;")
             else:
-                body.append(f"L P[{k}] {number(speed[int(c.move[i])], 0)}mm/sec {term} ;")
-            if c.gun_on[i] or c.gun_off[i]:
-                body.append(f"DO[{out}]={'ON' if c.gun_on[i] else 'OFF'} ;")
+                body.append(f"L P[{k}] {number(speed[int(c.move[i])], 0)}mm/sec {term}{tb} ;")
             if c.dwell_s[i] > 0:
                 body.append(f"WAIT {number(c.dwell_s[i], 2)}(sec) ;")
             positions.append(position(k, i))

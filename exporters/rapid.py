@@ -6,8 +6,8 @@ in order. The targets (`robtarget`: position in the presentation's work object, 
 branch, external axes: the turntable angle as eax_a and the linear track as eax_b where the cell has them) and the
 moves live in routines of at most `max_lines` lines each, one module file per routine (`<NAME>_1.mod`, ...).
 Painting moves are `MoveL`/`TriggL` with `zone` blending, stop points `fine`, air moves `MoveJ`; the gun switches
-path-synchronously with `TriggIO` (distance 0 from the end point of the move arriving at the first or last sample
-of a stroke) on the digital output `signal`.
+path-synchronously, on the fly, with `TriggIO` (distance 0 from the end point of the move arriving at the first or
+last sample of a stroke) on the digital output `signal`.
 """
 from __future__ import annotations
 

@@ -4,8 +4,8 @@ One `def <name>():` program. It sets the gun TCP (`set_tcp`), declares each pres
 variable, and moves through every target as `pose_trans(part_p, p[x, y, z, rx, ry, rz])`: metres and an axis-angle
 rotation vector in radians, in the part frame. Painting and approach moves are `movel` with the move's speed `v`
 (m/s), tool acceleration `a` and blend radius `r` (0 at stop points), air moves `movej` to the same kind of pose.
-The gun switches with `set_standard_digital_out(n, True|False)` after the stop at the first or last sample of a
-stroke (movel with r=0 returns when the robot is there). External axes do not exist in URScript: a turntable index
+The gun switches with `set_standard_digital_out(n, True|False)` after the move reaching the first or last sample
+of a stroke, which stops there (r=0: URScript has no path-synchronous output, and a blended move returns early). External axes do not exist in URScript: a turntable index
 or station change is a comment and the wait.
 """
 from __future__ import annotations
@@ -71,7 +71,8 @@ def urscript(program, options) -> dict[str, bytes]:
             lines.append(f"  # presentation {p}")
         if c.gun_on[i] and options["comments"]:
             lines.append(f"  # path {program.trajectory.path_id[c.sample[i]]}")
-        r = "0" if c.stop[i] else blend
+        # No path-synchronous I/O in URScript: the robot stops where the gun switches.
+        r = "0" if c.stop[i] or c.gun_on[i] or c.gun_off[i] else blend
         target = f"pose_trans(part_{p}, {_pose(c.positions_mm[i], c.rotations[i])})"
         if c.move[i] == AIR:
             lines.append(f"  movej({target}, a={number(options['joint_accel_rad_s2'], 3)}, "

@@ -28,28 +28,72 @@ from scipy.spatial.transform import Rotation
 
 
 @lru_cache(maxsize=None)
-def small_program(sample_dt_s: float = 0.25):
-    """Program of a 400 x 600 x 400 mm box: one stroke on its front face, one on its back face (so two turntable
-    presentations), planned, reached and timed by the real stages; coarse sampling keeps the programs short."""
-    import trimesh
-
+def small_program():
+    """A two-path Program built here, independent of the planner: a 400 x 600 x 400 mm box on the default cell's
+    turntable, one stroke on its front face at index 0 and one on its back face at index 2 (so two presentations),
+    each home -> joint air move -> 100 mm linear approach -> 300 mm stroke with the gun on (with a run-in, so the gun
+    switches on the fly) -> retract -> home, and the wait of the index between them. Joints come from the OPW IK
+    of the Cartesian poses, so configurations, poses and joints agree as in a planned job."""
     from ocmg.export import Program
-    from ocmg.paths import Paths
-    from ocmg.reach import reach
-    from ocmg.retime import retime
+    from ocmg.retime import Trajectory
     from ocmg.robot.cell import default_cell
+    from ocmg.robot.opw import inverse
 
-    def stroke(a, b, approach):
-        n = 5
-        return np.linspace(a, b, n), np.tile(np.asarray(approach, float), (n, 1))
+    cell = default_cell()
+    bounds = np.array([[-200.0, -300.0, -200.0], [200.0, 300.0, 200.0]])
+    frames = cell.part_to_base(bounds)
+    tool_inv = np.linalg.inv(cell.flange_to_tcp())
+    home = np.asarray(cell.home_deg, float)
+    rows = []   # (joints, presentation, path_id, spray, speed, position_part, change)
 
-    base = default_cell()
-    cell = replace(base, motion=replace(base.motion, sample_dt_s=sample_dt_s))
-    box = trimesh.creation.box((400.0, 600.0, 400.0))
-    paths = Paths.from_list([stroke([-200, -150, 0], [-200, 150, 0], [1, 0, 0]),
-                             stroke([200, 150, 50], [200, -150, 50], [-1, 0, 0])])
-    reached = reach(paths, cell, part_bounds_mm=box.bounds)
-    return Program("Box Part-1", retime(paths, reached, cell, box), cell, reached.part_to_base)
+    def solve(T_part, p, q_ref):
+        cands = np.degrees(inverse(cell.robot, (frames[p] @ T_part @ tool_inv)[None]))[0]
+        d = cands - q_ref
+        d -= 360.0 * np.round(d / 360.0)
+        return q_ref + d[np.nanargmin(np.where(np.isnan(d).any(1), np.inf, np.abs(d).max(1)))]
+
+    def cart(p, points, R, path, spray, speed, q_ref):
+        for k, x in enumerate(points):
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = R, x
+            q_ref = solve(T, p, q_ref)
+            rows.append((q_ref, p, path, spray[k], speed[k], False))
+        return q_ref
+
+    for path, (p, x_face, approach) in enumerate([(0, -200.0, 1.0), (2, 200.0, -1.0)]):
+        z = np.array([approach, 0.0, 0.0])
+        R = np.stack([[0.0, 0.0, -approach], [0.0, 1.0, 0.0], z], axis=1)   # columns x, y, z (spray axis)
+        y0, y1, zc = (-150.0, 150.0, 0.0) if path == 0 else (150.0, -150.0, 50.0)
+        start = np.array([x_face, y0 - 40.0 * np.sign(y1 - y0), zc])                  # run-in start
+        above = start - 100.0 * z
+        rows.append((home, p, -1, False, 0.0, True))                                   # home, index p
+        if path:
+            rows.append((home, p, -1, False, 0.0, False))                              # the wait of the index
+        q_start = solve(np.block([[R, above[:, None]], [np.zeros((1, 3)), np.ones((1, 1))]]), p, home)
+        for f in np.linspace(0.0, 1.0, 5)[1:-1]:
+            rows.append((home + f * (q_start - home), p, -1, False, 800.0, False))   # joint air move
+        q = cart(p, np.linspace(above, start, 3), R, -1, [False] * 3, [0.0, 400.0, 0.0], q_start)
+        line = np.linspace([x_face, y0, zc], [x_face, y1, zc], 5)
+        q = cart(p, [start + 0.5 * (line[0] - start), line[0]], R, -1, [False, False], [200.0, 250.0], q)
+        q = cart(p, line[1:], R, path, [True] * 4, [250.0] * 3 + [0.0], q)
+        rows[-5] = (rows[-5][0], p, path, True, 250.0, False)                          # stroke starts at speed
+        q = cart(p, np.linspace(line[-1], line[-1] - 100.0 * z, 3)[1:], R, -1, [False] * 2, [400.0, 0.0], q)
+        for f in np.linspace(0.0, 1.0, 5)[1:]:
+            rows.append((q + f * (home - q), p, -1, False, 800.0 if f < 1 else 0.0, False))
+    joints = np.array([r[0] for r in rows])
+    pres = np.array([r[1] for r in rows])
+    tcp = cell.tcp_poses(joints)
+    to_part = np.linalg.inv(frames)[pres]
+    positions = np.einsum("nij,nj->ni", to_part[:, :3, :3], tcp[:, :3, 3]) + to_part[:, :3, 3]
+    time_s = np.cumsum([0.0] + [0.1] * (len(rows) - 1))
+    wait = next(i for i, r in enumerate(rows) if i and r[5]) + 1
+    time_s[wait:] += cell.presentation.index_time_s - 0.2          # home from arrival to leaving: index_time_s
+    traj = Trajectory(time_s=time_s, path_id=np.array([r[2] for r in rows]), positions_mm=positions,
+                      approach=np.einsum("nij,nj->ni", to_part[:, :3, :3], tcp[:, :3, 2]),
+                      speed_mm_s=np.array([r[4] for r in rows]), spray=np.array([r[3] for r in rows]),
+                      presentation=pres, presentation_change=np.array([r[5] for r in rows]), joints_deg=joints,
+                      tcp_pose_base=tcp, problems=())
+    return Program("Box Part-1", traj, cell, frames)
 
 
 class ProgramError(AssertionError):
@@ -388,7 +432,9 @@ def check_fanuc(programs: dict[str, str], main: str) -> Decoded:
             elif instr.data == "motion":
                 uf, v = records[int(next(instr.find_data("p_ref")).children[0])]
                 R = Rotation.from_euler("xyz", [v["W"], v["P"], v["R"]], degrees=True).as_matrix()
-                out.add([v["X"], v["Y"], v["Z"]], R, uf - 1, gun)
+                switch = [str(io.children[2]) == "ON" for io in instr.find_data("io")]   # TB/TA/DB options
+                out.add([v["X"], v["Y"], v["Z"]], R, uf - 1, gun or any(switch))
+                gun = switch[-1] if switch else gun
             elif instr.data == "io":
                 gun = str(instr.children[2]) == "ON"
                 if gun:
