@@ -14,6 +14,7 @@ Plain functions over the stage values; reach and retime only through their publi
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import asdict, dataclass
 from typing import Callable
 
@@ -192,8 +193,8 @@ def repair_poses(surface: PaintSurface, paths: Paths, sim: SimConfig, gun: GunCo
     before = simulate_paths(surface, paths, sim)
     added, after, rounds, exhausted = repair_rounds(surface, before, poses_painter(surface, sim), sim, gun, config,
                                                     raster)
-    final = simulate_paths(surface, concat_paths(paths, *added), sim) if added else before
-    return concat_paths(paths, *added), _log(surface, before, final, added, rounds, exhausted, config)
+    # untimed poses add up exactly: the rounds' coverage is the combined plan's
+    return concat_paths(paths, *added), _log(surface, before, after, added, rounds, exhausted, config)
 
 
 def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: Reach, trajectory: Trajectory,
@@ -205,7 +206,9 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
     bounds (2, 3). Repair paths are simplified with rdp like any plan. The plan plus the repair paths is reached,
     retimed and simulated once more as one program; without repair paths the plan comes back as it was."""
     painter = cell_painter(surface, mesh, cell, bounds, sim, rdp, config.min_reachable)
+    start = time.perf_counter()
     added, _, rounds, exhausted = repair_rounds(surface, coverage, painter, sim, gun, config, raster)
+    seconds = {"rounds": round(time.perf_counter() - start, 2)}
     if added:
         paths = concat_paths(paths, *added)
         reached = reach(paths, cell, bounds, mesh)
@@ -213,10 +216,12 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
         problems = tuple(trajectory.problems) + tuple(verify(trajectory, cell))
         final = simulate_trajectory(surface, trajectory.positions_mm, trajectory.approach, trajectory.time_s,
                                     trajectory.spray, sim)
+        seconds["final_program"] = round(time.perf_counter() - start - seconds["rounds"], 2)
     else:
         final = coverage
-    return Repaired(paths, reached, trajectory, tuple(problems), final,
-                    _log(surface, coverage, final, added, rounds, exhausted, config))
+    log = _log(surface, coverage, final, added, rounds, exhausted, config)
+    log["seconds"] = seconds
+    return Repaired(paths, reached, trajectory, tuple(problems), final, log)
 
 
 def _log(surface, before: Coverage, after: Coverage, added: list[Paths], rounds: list, exhausted: np.ndarray,

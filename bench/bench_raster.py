@@ -1,0 +1,177 @@
+"""Figures of the raster planner (ocmg.raster) and coverage-driven repair (ocmg.repair).
+
+    python bench/bench_raster.py timing              # planning and repair time, 1 m cuboid, median of --repeats
+    python bench/bench_raster.py synthetic [--cell]  # coverage per synthetic category: poses alone (and through
+                                                     # the default cell with --cell), before/after repair, vs the GT
+    python bench/bench_raster.py eval                # `ocmg eval` metrics of the raster planner beside the GT, on
+                                                     # the test splits of freshly generated synthetic categories
+    python bench/bench_raster.py realparts [DIR]     # `ocmg run --planner raster` on every real part file
+
+Everything runs in a temporary folder (or --out). State the machine when quoting: the project's is 2 CPU cores, no
+GPU, shared with other jobs.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ocmg.data.paintnet import trajectory_bytes
+from ocmg.data.synth.driver import GENERATORS, sample_rng, synthesize
+from ocmg.evaluate import EvalConfig, evaluate_dataset
+from ocmg.paths import Paths
+from ocmg.raster import plan_raster
+from ocmg.reach import reach
+from ocmg.repair import RepairConfig, repair, repair_poses
+from ocmg.retime import retime, verify
+from ocmg.robot.cell import default_cell
+from ocmg.simplify import RdpConfig, simplify
+from ocmg.simulate import PaintSurface, SimConfig, simulate_paths, simulate_trajectory
+
+CELL = default_cell()
+SIM = CELL.sim_config(SimConfig())
+GUN = CELL.tool.gun
+
+
+def _through_cell(surface, mesh, paths: Paths, target: float):
+    """simplify, reach, retime, simulate as `ocmg run` does, then repair: (coverage before, after, paths added,
+    seconds of the first pass, seconds of repair)."""
+    t0 = time.perf_counter()
+    simple = simplify(paths)
+    reached = reach(simple, CELL, mesh.bounds, mesh)
+    traj = retime(simple, reached, CELL, mesh)
+    problems = tuple(traj.problems) + tuple(verify(traj, CELL))
+    cov = simulate_trajectory(surface, traj.positions_mm, traj.approach, traj.time_s, traj.spray, SIM)
+    t1 = time.perf_counter()
+    fixed = repair(surface, mesh, simple, reached, traj, problems, cov, CELL, mesh.bounds, SIM,
+                   RdpConfig(), GUN, RepairConfig(target=target))
+    return cov.absolute_coverage, fixed.coverage.absolute_coverage, fixed.log["paths_added"], t1 - t0, \
+        time.perf_counter() - t1
+
+
+def timing(args):
+    mesh, _ = GENERATORS["cuboids"](sample_rng(0, "cuboids", 0))
+    print(f"1 m cuboid {np.round(mesh.extents).astype(int).tolist()} mm")
+    surfaces, plans = [], []
+    for _ in range(args.repeats):
+        t = time.perf_counter()
+        surface = PaintSurface(mesh, SIM)
+        t1 = time.perf_counter()
+        paths, info = plan_raster(surface, GUN, SIM.floor, SIM.pose_spacing_mm)
+        surfaces.append(t1 - t)
+        plans.append(time.perf_counter() - t1)
+    print(f"paint surface ({surface.n_faces} faces): median {statistics.median(surfaces):.2f} s; raster plan "
+          f"({paths.n_paths} paths, {len(paths.positions_mm)} poses): median {statistics.median(plans):.2f} s")
+    cut = Paths.from_list([p for i, p in enumerate(paths) if i != int(np.argmax(paths.lengths_mm()))])
+    rounds = []
+    for _ in range(args.repeats):
+        t = time.perf_counter()
+        _, log = repair_poses(surface, cut, SIM, GUN)
+        rounds.append(time.perf_counter() - t)
+    print(f"repair of the plan less its longest path, poses alone: {log['coverage_before']:.4f} -> "
+          f"{log['coverage_after']:.4f}, {log['paths_added']} path(s) added, median {statistics.median(rounds):.2f} s")
+    if args.cell:
+        for label, plan in (("full plan", paths), ("plan less its longest path", cut)):
+            before, after, added, first, rep = _through_cell(surface, mesh, plan, 0.97)
+            print(f"through the cell, {label}: coverage {before:.4f} -> {after:.4f} ({added} paths added); "
+                  f"simplify+reach+retime+simulate {first:.1f} s, repair (rounds and the final reach, retime and "
+                  f"simulation) {rep:.1f} s")
+
+
+def synthetic(args):
+    print("| category | part | GT poses | raster poses | raster + repair, poses | "
+          + ("cell before repair | cell after repair | paths added | " if args.cell else "") + "plan s |")
+    print("|---|---|---|---|---|" + ("---|---|---|" if args.cell else "") + "---|")
+    for cat, gen in GENERATORS.items():
+        for i in range(args.count):
+            mesh, gt = gen(sample_rng(args.seed, cat, i))
+            surface = PaintSurface(mesh, SIM)
+            t = time.perf_counter()
+            paths, _ = plan_raster(surface, GUN, SIM.floor, SIM.pose_spacing_mm)
+            dt = time.perf_counter() - t
+            gt_cov = simulate_paths(surface, gt, SIM).absolute_coverage
+            _, log = repair_poses(surface, paths, SIM, GUN)
+            row = f"| {cat} | {i} | {gt_cov:.4f} | {log['coverage_before']:.4f} | {log['coverage_after']:.4f} | "
+            if args.cell:
+                before, after, added, _, _ = _through_cell(surface, mesh, paths, 0.97)
+                row += f"{before:.4f} | {after:.4f} | {added} | "
+            print(row + f"{dt:.2f} |", flush=True)
+
+
+def evaluation(args):
+    root = Path(args.out or tempfile.mkdtemp(prefix="ocmg_bench_raster_"))
+    data, pred, gt_pred = root / "data", root / "pred_raster", root / "pred_gt"
+    from ocmg.data.paintnet import load_sample, read_split
+
+    for cat in GENERATORS:
+        synthesize(cat, args.count, args.seed, data, jobs=1)
+        for name in read_split(data / cat, "test"):
+            sample = load_sample(data / cat, name)
+            surface = PaintSurface(sample.mesh, SIM)
+            paths, _ = plan_raster(surface, GUN, SIM.floor, SIM.pose_spacing_mm)
+            for folder, value in ((pred, paths), (gt_pred, sample.paths)):
+                (folder / cat).mkdir(parents=True, exist_ok=True)
+                (folder / cat / f"{name}.txt").write_bytes(trajectory_bytes(value))
+    results = {label: evaluate_dataset(data, folder, "test", EvalConfig())
+               for label, folder in (("raster", pred), ("ground truth", gt_pred))}
+    (root / "eval.json").write_text(json.dumps(results, indent=1))
+    print(f"data and predictions in {root}; `ocmg eval --data {data} --pred {pred}` gives the raster figures")
+    print("| category | planner | test parts | PCD | paths (GT) | path AP | coverage vs GT |")
+    print("|---|---|---|---|---|---|---|")
+    for cat in GENERATORS:
+        for label, res in results.items():
+            r = res[cat]
+            s = r["summary"]
+            n_pred = np.mean([x["n_pred_paths"] for x in r["samples"]])
+            n_gt = np.mean([x["n_gt_paths"] for x in r["samples"]])
+            print(f"| {cat} | {label} | {len(r['samples'])} | {s['pcd']['mean']:.2f} | {n_pred:.1f} ({n_gt:.1f}) | "
+                  f"{s['path_ap']['mean']:.3f} | {s['coverage']['mean']:.4f} |")
+
+
+def realparts(args):
+    out = Path(args.out or tempfile.mkdtemp(prefix="ocmg_bench_real_"))
+    cmd = [sys.executable, "-m", "ocmg", "run", args.dir, "--planner", "raster", "--out", str(out), "--force"]
+    t = time.perf_counter()
+    subprocess.run(cmd, capture_output=True, text=True)
+    print(f"ocmg run --planner raster on {args.dir}: {time.perf_counter() - t:.0f} s; outputs in {out}")
+    manifest = json.loads((out / "manifest.json").read_text())
+    print("| part | status | paths (added) | coverage before -> after repair | unreachable poses | left uncovered "
+          "mm^2 | plan s | repair s | note |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for p in manifest["parts"]:
+        if p["status"] != "done":
+            print(f"| {p['part']} | {p['status']} | | | | | | | {p['message'][:120]} |")
+            continue
+        s = json.loads((out / p["folder"] / "summary.json").read_text())
+        r = s.get("repair") or {}
+        sec = s["seconds"]
+        cov = "-" if s["coverage"] is None else \
+            f"{r.get('coverage_before', s['coverage']):.4f} -> {s['coverage']:.4f}"
+        note = "; ".join(x for x in s["problems"] if x.startswith("coverage not simulated"))[:120]
+        print(f"| {p['part']} | done | {s['n_paths']} ({r.get('paths_added', 0)}) | {cov} | "
+              f"{s['unreachable_poses']} | {(r.get('patches_left') or {}).get('area_mm2', '-')} | "
+              f"{sec.get('plan', 0):.1f} | {sec.get('repair', 0):.1f} | {note} |")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("what", choices=["timing", "synthetic", "eval", "realparts"])
+    ap.add_argument("dir", nargs="?", default="/work/shared/realparts")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--count", type=int, default=3, help="parts per category (eval: samples, 20 %% are test)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--cell", action="store_true", help="also through the default cell (reach, retime, simulate)")
+    ap.add_argument("--out", help="folder for generated data and outputs (default: a temporary one)")
+    args = ap.parse_args()
+    {"timing": timing, "synthetic": synthetic, "eval": evaluation, "realparts": realparts}[args.what](args)
+
+
+if __name__ == "__main__":
+    main()
