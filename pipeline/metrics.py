@@ -149,14 +149,33 @@ def path_fscore(pred_path: np.ndarray, gt_path: np.ndarray,
     """(precision, recall, F) of one predicted path against one GT path, both (n, 6) ordered poses in n.u.
 
     Both are resampled every config.step_nu; the GT is aligned to the prediction by DTW in its own direction and
-    reversed (a path painted backwards covers the same stroke) and the better alignment is kept. Precision: the
+    reversed (a path painted backwards covers the same stroke) and the better alignment is kept. A GT that is a
+    closed loop (is_loop) is first started at its pose nearest the prediction's first pose, so a loop chained
+    from another start point scores as the same loop: loops are handled by the metric, the chaining may cut a
+    cycle anywhere. Precision: the
     fraction of predicted poses aligned to at least one GT pose within the tolerances; recall: the fraction of GT
     poses aligned to at least one such predicted pose; F = 2PR / (P + R)."""
     return _fscore(resample_path(pred_path, config.step_nu), resample_path(gt_path, config.step_nu), config)
 
 
+def is_loop(path: np.ndarray, config: PathMetricConfig = PathMetricConfig()) -> bool:
+    """Whether an ordered path (n, 6) is a closed loop: it ends where it started (positions within position_tol_nu,
+    approach within angle_tol_deg) after running at least 4 tolerances of arc length."""
+    path = _check_poses(path, "path")
+    length = np.linalg.norm(np.diff(path[:, :3], axis=0), axis=1).sum()
+    return bool(length > 4 * config.position_tol_nu and _pose_match(path[:1], path[-1:], config)[0])
+
+
+def _loop_from(gt: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """A closed loop gt (n, 6) (gt[-1] ~ gt[0]) started at its pose nearest to `pose` (6,), closed again there."""
+    k = int(np.argmin(np.linalg.norm(gt[:-1] - pose, axis=1)))
+    return np.concatenate([gt[k:-1], gt[:k + 1]])
+
+
 def _fscore(pred: np.ndarray, gt: np.ndarray, cfg: PathMetricConfig) -> tuple[float, float, float]:
     best = (0.0, 0.0, 0.0)
+    if is_loop(gt, cfg):  # a loop painted from another start is the same stroke: align from the prediction's start
+        gt = _loop_from(gt, pred[0])
     for ref in (gt, gt[::-1]):
         i, j = dtw_path(pred, ref)
         ok = _pose_match(pred[i], ref[j], cfg)
