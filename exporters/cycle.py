@@ -21,7 +21,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ocmg.robot.opw import forward, inverse
 
 PAINT, APPROACH, AIR = 0, 1, 2
 _SAME_ORIENTATION_RAD = 1e-4
@@ -129,17 +128,16 @@ def cycle_of(program) -> Cycle:
 
 def arm_branch(robot, joints_deg: np.ndarray) -> np.ndarray:
     """(m, 6) joints -> (m, 3) int [base_back, elbow_down, wrist_flip]: the OPW IK branch each posture is (ocmg.robot.opw
-    orders its 8 solutions as 4 * base_back + 2 * elbow_down + wrist_flip). Found by solving the posture's own flange
-    pose and picking the solution equal to it (mod 360 degrees)."""
+    orders its 8 solutions as 4 * base_back + 2 * elbow_down + wrist_flip), read from the joints with the solver's
+    own conventions: the wrist centre behind axis 1 in the arm plane, the elbow angle phi = theta3 + psi3 below 0,
+    theta5 below 0."""
     q = np.radians(np.atleast_2d(joints_deg))
-    if len(q) == 0:
-        return np.zeros((0, 3), int)
-    cands = inverse(robot, forward(robot, q))                                 # (m, 8, 6)
-    d = cands - q[:, None]
-    d -= 2 * np.pi * np.round(d / (2 * np.pi))
-    err = np.where(np.isnan(d).any(-1), np.inf, np.abs(d).max(-1))
-    k = np.argmin(err, axis=1)
-    return np.stack([k // 4, (k // 2) % 2, k % 2], axis=1)
+    th = q * np.asarray(robot.sign_corrections, float) - np.asarray(robot.offsets_rad)
+    k = np.hypot(robot.a2, robot.c3)
+    psi3 = np.arctan2(robot.a2, robot.c3)
+    reach_x = robot.c2 * np.sin(th[:, 1]) + k * np.sin(th[:, 1] + th[:, 2] + psi3) + robot.a1
+    wrap = lambda a: a - 2 * np.pi * np.round(a / (2 * np.pi))  # noqa: E731
+    return np.stack([reach_x < 0, wrap(th[:, 2] + psi3) < 0, wrap(th[:, 4]) < 0], axis=1).astype(int)
 
 
 def turns(joints_deg: np.ndarray) -> np.ndarray:
@@ -177,6 +175,20 @@ def chunks(count: int, size: int) -> list[range]:
     """range(count) cut into consecutive ranges of at most size items (at least one range)."""
     size = max(1, int(size))
     return [range(a, min(a + size, count)) for a in range(0, max(count, 1), size)]
+
+
+def rows_text(fmt: str, *columns: np.ndarray) -> list[str]:
+    """One line of text per row: fmt applied to the row's values of all columns ((m,) or (m, k) each), in one
+    C-level % format for the whole table (per-value formatting is what makes exporters slow)."""
+    table = np.column_stack([np.asarray(c, float).reshape(len(c), -1) for c in columns])
+    if len(table) == 0:
+        return []
+    return (((fmt + "\x00") * len(table)) % tuple(table.ravel().tolist())).split("\x00")[:-1]
+
+
+def clean(x: np.ndarray, digits: int) -> np.ndarray:
+    """Rounded so that %.{digits}f never prints '-0.000'."""
+    return np.round(np.asarray(x, float), digits) + 0.0
 
 
 def number(x: float, digits: int) -> str:

@@ -16,7 +16,7 @@ import numpy as np
 
 from ocmg.plugins import Exporter, Option, parse_bool
 
-from .cycle import AIR, PAINT, arm_branch, chunks, cycle_of, euler_deg, identifier, number, turns
+from .cycle import AIR, PAINT, arm_branch, chunks, clean, cycle_of, euler_deg, identifier, number, rows_text, turns
 
 RESERVED = frozenset("""CALL END IF JMP LBL PAUSE ABORT WAIT SELECT ELSE FOR ENDFOR DO DI RO RI AO AI GO GI UO UI SO SI
 R PR P SKIP OFFSET TOOL_OFFSET PTH CNT FINE ON OFF AND OR NOT MOD DIV TIMER UFRAME UTOOL""".split())
@@ -90,12 +90,15 @@ def fanuc_ls(program, options) -> dict[str, bytes]:
     speed = {PAINT: m.paint_speed_mm_s, 1: m.approach_speed_mm_s}
     ext = {"turntable_deg": ("E1", "deg"), "track_mm": ("E2", "mm")}
 
+    coords = rows_text("\tX = %.3f mm,\tY = %.3f mm,\tZ = %.3f mm,\n\tW = %.4f deg,\tP = %.4f deg,\tR = %.4f deg",
+                       clean(c.positions_mm, 3), clean(wpr, 4))
+    extra = [""] * len(c)
+    for col, n in enumerate(c.extax_names):
+        extra = [x + t for x, t in zip(extra, rows_text(f",\n\t{ext[n][0]} = %.3f {ext[n][1]}", clean(c.extax[:, col], 3)))]
+
     def position(k: int, i: int) -> str:
-        p, a = c.positions_mm[i], wpr[i]
-        extra = "".join(f",\n\t{ext[n][0]} = {number(v, 3)} {ext[n][1]}" for v, n in zip(c.extax[i], c.extax_names))
         return (f"P[{k}]{{\n   GP1:\n\tUF : {int(c.presentation[i]) + 1}, UT : 1,\t\tCONFIG : {config[i]},\n"
-                f"\tX = {number(p[0], 3)} mm,\tY = {number(p[1], 3)} mm,\tZ = {number(p[2], 3)} mm,\n"
-                f"\tW = {number(a[0], 4)} deg,\tP = {number(a[1], 4)} deg,\tR = {number(a[2], 4)} deg{extra}\n}};")
+                f"{coords[i]}{extra[i]}\n}};")
 
     # Lines per target: one motion, at most two comments, a WAIT and a UFRAME_NUM.
     parts = chunks(len(c), max(1, (options["max_lines"] - 4) // 5))

@@ -17,7 +17,7 @@ import numpy as np
 
 from ocmg.plugins import Exporter, Option, parse_bool
 
-from .cycle import AIR, PAINT, arm_branch, cycle_of, euler_deg, identifier, number
+from .cycle import AIR, PAINT, arm_branch, clean, cycle_of, euler_deg, identifier, number, rows_text
 
 RESERVED = frozenset("""AND ANIN ANOUT B_AND B_NOT B_OR B_EXOR BOOL BRAKE C_DIS C_ORI C_PTP C_VEL CASE CAST_FROM
 CAST_TO CHAR CIRC CIRC_REL CONST CONTINUE DEF DEFAULT DEFDAT DEFFCT DELAY DECL DIGIN DISTANCE DO ELSE END ENDDAT
@@ -67,12 +67,13 @@ def krl(program, options) -> dict[str, bytes]:
            f"DECL FRAME TGUN={{{_frame(c.tool[:3, 3], _abc(c.tool[None, :3, :3])[0])}}}"]
     for p, T in enumerate(c.part_to_base):
         dat.append(f"DECL FRAME BPART{p}={{{_frame(T[:3, 3], _abc(T[None, :3, :3])[0])}}}")
-    for i in range(len(c)):
-        e = ["0.0"] * 6
-        for v, n in zip(c.extax[i], c.extax_names):
-            e[ext_index[n]] = number(v, 3)
-        dat.append(f"DECL E6POS XP{i}={{{_frame(c.positions_mm[i], abc[i])},S {status[i]},T {turn[i]},"
-                   + ",".join(f"E{k + 1} {e[k]}" for k in range(6)) + "}")
+    e = np.zeros((len(c), 6))
+    for col, n in enumerate(c.extax_names):
+        e[:, ext_index[n]] = c.extax[:, col]
+    points = rows_text("X %.3f,Y %.3f,Z %.3f,A %.4f,B %.4f,C %.4f,S %d,T %d,"
+                       "E1 %.3f,E2 %.3f,E3 %.3f,E4 %.3f,E5 %.3f,E6 %.3f", clean(c.positions_mm, 3), clean(abc, 4),
+                       status, turn, clean(e, 3))
+    dat += [f"DECL E6POS XP{i}={{{points[i]}}}" for i in range(len(c))]
     dat.append("ENDDAT")
 
     m = cell.motion

@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 
 from ocmg.plugins import Exporter, Option, parse_bool
 
-from .cycle import AIR, PAINT, arm_branch, chunks, cycle_of, identifier, number
+from .cycle import AIR, arm_branch, chunks, clean, cycle_of, identifier, number, rows_text
 
 # RAPID reserved words (RAPID Overview, "Reserved words"), compared case-insensitively.
 RESERVED = frozenset("""ALIAS AND BACKWARD CASE CONNECT CONST DEFAULT DIV DO ELSE ELSEIF ENDFOR ENDFUNC ENDIF ENDMODULE
@@ -93,6 +93,11 @@ def rapid(program, options) -> dict[str, bytes]:
     parts = chunks(len(c), per_routine)
     files: dict[str, bytes] = {}
     routine_names = []
+    q = Rotation.from_matrix(c.rotations).as_quat()                       # x, y, z, w
+    q[q[:, 3] < 0] *= -1
+    robtargets = rows_text("[%.3f,%.3f,%.3f],[%.8f,%.8f,%.8f,%.8f],[%d,%d,%d,%d]", clean(c.positions_mm, 3),
+                           clean(q[:, [3, 0, 1, 2]], 8), quadrant, cfx)
+    eax = {}
     for k, rng in enumerate(parts, start=1):
         rname = f"{name}_{k}"
         routine_names.append(rname)
@@ -100,9 +105,10 @@ def rapid(program, options) -> dict[str, bytes]:
         uses_on = uses_off = False
         for i in rng:
             target = f"p{i}"
-            decl.append(f"  LOCAL CONST robtarget {target} := [{_pose(c.positions_mm[i], c.rotations[i])[1:-1]},"
-                        f"[{quadrant[i, 0]},{quadrant[i, 1]},{quadrant[i, 2]},{cfx[i]}],"
-                        f"{_extax(c.extax[i], c.extax_names)}];")
+            key = tuple(c.extax[i])
+            if key not in eax:
+                eax[key] = _extax(c.extax[i], c.extax_names)
+            decl.append(f"  LOCAL CONST robtarget {target} := [{robtargets[i]},{eax[key]}];")
             wobj = f"wPart{c.presentation[i]}"
             if c.change[i] and options["comments"]:
                 body.append(f"    ! presentation {c.presentation[i]}: " + _presentation_text(cell, c, i))

@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 
 from ocmg.plugins import Exporter, Option, parse_bool
 
-from .cycle import AIR, PAINT, cycle_of, identifier, number
+from .cycle import AIR, PAINT, clean, cycle_of, identifier, number, rows_text
 
 RESERVED = frozenset("""and as assert break class continue def del elif else end except exec False finally for from
 global if import in is lambda local not or pass print raise return True try while with yield halt thread run join
@@ -65,6 +65,10 @@ def urscript(program, options) -> dict[str, bytes]:
     for p, T in enumerate(c.part_to_base):
         lines.append(f"  part_{p} = {_pose(T[:3, 3], T[:3, :3])}")
     blend = number(options["blend_mm"] / 1000.0, 4)
+    poses = rows_text("p[%.7f, %.7f, %.7f, %.8f, %.8f, %.8f]", clean(c.positions_mm / 1000.0, 7),
+                      clean(Rotation.from_matrix(c.rotations).as_rotvec(), 8))
+    movel_args = {k: f"a={number(options['accel_m_s2'], 3)}, v={number(v, 4)}" for k, v in speed.items()}
+    movej_args = f"a={number(options['joint_accel_rad_s2'], 3)}, v={number(options['joint_speed_rad_s'], 3)}"
     for i in range(len(c)):
         p = int(c.presentation[i])
         if c.change[i] and options["comments"]:
@@ -73,13 +77,11 @@ def urscript(program, options) -> dict[str, bytes]:
             lines.append(f"  # path {program.trajectory.path_id[c.sample[i]]}")
         # No path-synchronous I/O in URScript: the robot stops where the gun switches.
         r = "0" if c.stop[i] or c.gun_on[i] or c.gun_off[i] else blend
-        target = f"pose_trans(part_{p}, {_pose(c.positions_mm[i], c.rotations[i])})"
+        target = f"pose_trans(part_{p}, {poses[i]})"
         if c.move[i] == AIR:
-            lines.append(f"  movej({target}, a={number(options['joint_accel_rad_s2'], 3)}, "
-                         f"v={number(options['joint_speed_rad_s'], 3)}, r={r})")
+            lines.append(f"  movej({target}, {movej_args}, r={r})")
         else:
-            lines.append(f"  movel({target}, a={number(options['accel_m_s2'], 3)}, "
-                         f"v={number(speed[int(c.move[i])], 4)}, r={r})")
+            lines.append(f"  movel({target}, {movel_args[int(c.move[i])]}, r={r})")
         if c.gun_on[i] or c.gun_off[i]:
             lines.append(f"  set_standard_digital_out({out}, {'True' if c.gun_on[i] else 'False'})")
         if c.dwell_s[i] > 0:

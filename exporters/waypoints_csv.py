@@ -1,11 +1,11 @@
 """waypoints.csv: every trajectory sample, part frame, with joints; the neutral format any integrator can read."""
 from __future__ import annotations
 
-import io
-
 import numpy as np
 
 from ocmg.plugins import Exporter
+
+from .cycle import rows_text
 
 COLUMNS = ("path_id,point_index,time_s,x_mm,y_mm,z_mm,ax,ay,az,speed_mm_s,spray,presentation,track_mm,"
            "j1_deg,j2_deg,j3_deg,j4_deg,j5_deg,j6_deg")
@@ -24,10 +24,9 @@ def waypoints_csv(program, options=None) -> dict[str, bytes]:
         t.path_id, point_indices(t.path_id), t.time_s, t.positions_mm, t.approach, t.speed_mm_s,
         t.spray.astype(int), t.presentation, t.track_mm, t.joints_deg,
     ])
-    fmt = ["%d", "%d", "%.4f", "%.3f", "%.3f", "%.3f", "%.6f", "%.6f", "%.6f", "%.2f", "%d", "%d", "%.3f"] + ["%.4f"] * 6
-    out = io.StringIO()
-    np.savetxt(out, table, fmt=fmt, delimiter=",", header=COLUMNS, comments="")
-    return {"waypoints.csv": out.getvalue().encode()}
+    fmt = ",".join(["%d", "%d", "%.4f", "%.3f", "%.3f", "%.3f", "%.6f", "%.6f", "%.6f", "%.2f", "%d", "%d", "%.3f"]
+                   + ["%.4f"] * 6)
+    return {"waypoints.csv": ("\n".join([COLUMNS, *rows_text(fmt, table)]) + "\n").encode()}
 
 
 exporter = Exporter("waypoints-csv", "all trajectory samples with joints (CSV)", waypoints_csv, (".csv",))
