@@ -162,6 +162,6 @@ def run(inputs, out_dir, model, paths_dir, planner, repair, coverage_target, cel
     console.print(table)
     bad = [o for o in outcomes if o.status in ("failed", "refused")]
     console.print(f"{len(outcomes) - len(bad)} of {len(outcomes)} part(s) ok; manifest: "
-                  f"{escape(str(out_dir / 'manifest.json'))}")
+                  f"{escape(str(out_dir / 'manifest.json'))}; reports: {escape(str(out_dir / 'index.html'))}")
     if bad:
         raise SystemExit(1)

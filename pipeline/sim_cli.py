@@ -61,6 +61,7 @@ def simulate_cmd(part: Path, paths: Path, json_out: Path | None, max_edge_mm: fl
     table.add_column("figure")
     table.add_column("value", justify="right")
     table.add_row("absolute coverage", _table_value(coverage.absolute_coverage, percent=True))
+    table.add_row("film uniformity (within 20 % of the mean)", _table_value(coverage.uniformity, percent=True))
     table.add_row("target thickness", f"{coverage.target_um:.2f} um")
     for label, key in (("mean", "mean_um"), ("std", "std_um"), ("min", "min_um"), ("p5", "p5_um"),
                        ("p95", "p95_um")):

@@ -83,6 +83,24 @@ def test_report_command_rebuilds_every_page_without_replanning(run_dir):
     assert bad.returncode != 0 and "manifest.json" in bad.stderr
 
 
+def test_a_scanned_cloud_gets_a_report_without_film(tmp_path):
+    """No surface, no simulation: the page draws the scan's points and the paths, and says coverage is not
+    simulated."""
+    import trimesh
+
+    mesh = trimesh.load(EXAMPLES / "parts" / "window_frame.stl")
+    points, _ = trimesh.sample.sample_surface(mesh, 6000, seed=1)
+    (tmp_path / "parts").mkdir(), (tmp_path / "paths").mkdir()
+    np.savetxt(tmp_path / "parts" / "scan.xyz", points)
+    shutil.copy(EXAMPLES / "paths" / "window_frame.txt", tmp_path / "paths" / "scan.txt")
+    out = tmp_path / "out"
+    result = ocmg("run", tmp_path / "parts", "--paths", tmp_path / "paths", "--out", out)
+    assert result.returncode == 0, result.stdout + result.stderr
+    page = (out / "scan" / "report.html").read_text()
+    assert "not simulated" in page and "part (points)" in page and 'data-target="plot-thickness"' not in page
+    assert (out / "scan" / "report.html").stat().st_size < 3_000_000
+
+
 def test_report_data_rejects_a_foreign_file(tmp_path):
     from ocmg.report import ReportData
 

@@ -276,6 +276,7 @@ def test_simulate_cli_prints_and_writes_json(tmp_path):
     assert "absolute coverage" in result.output
     figures = json.loads(out.read_text())
     assert 0 < figures["absolute_coverage"] < 0.5  # one pass paints a band of the top only
+    assert "film uniformity" in result.output and 0 <= figures["uniformity"] < figures["absolute_coverage"]
     bad = tmp_path / "bad.txt"
     bad.write_text("X;Y;Z;A;B;C;strokeId\n1;2;3;4;5\n")
     result = CliRunner().invoke(simulate_cmd, [str(part), str(bad)])

@@ -11,7 +11,7 @@ from ..simulate.coverage import UNIFORMITY_BAND
 from .data import ReportData
 
 PATH_COLOURS = qualitative.Dark24
-TEMPLATE = "plotly_white"
+TEMPLATE = "none"  # plotly.js defaults (white, light grid); a named template costs 0.3 s a figure
 MAX_PLOT_SAMPLES = 3000
 
 
@@ -27,7 +27,8 @@ def view_3d(data: ReportData, target_um: float | None) -> go.Figure:
     presentation."""
     fig = go.Figure()
     v, f = data.mesh_vertices_mm, data.mesh_faces
-    diag = float(np.linalg.norm(np.ptp(np.vstack([v, data.positions_mm, data.points_mm]), axis=0))) or 1.0
+    part_points = v if len(v) else (data.points_mm if len(data.points_mm) else data.positions_mm[data.spray])
+    diag = float(np.linalg.norm(np.ptp(part_points, axis=0))) if len(part_points) else 1.0  # the part's size
     if len(f):
         paint = data.exterior if data.simulated else np.ones(len(f), bool)
         if data.simulated:
@@ -99,7 +100,9 @@ def _add_paths(fig: go.Figure, data: ReportData, diag: float) -> None:
     """One trace per painting path (its painting samples), grouped by presentation, and cones showing its
     direction."""
     painting = data.spray & (data.path_id >= 0)
-    for path in np.unique(data.path_id[painting]):
+    paths = np.unique(data.path_id[painting])
+    first = [int(data.presentation[np.flatnonzero(painting & (data.path_id == p))[0]]) for p in paths]
+    for _, path in sorted(zip(first, paths)):  # the legend lists the presentations in order
         sel = np.flatnonzero(painting & (data.path_id == path))
         p = data.positions_mm[sel]
         gaps = np.flatnonzero(np.diff(sel) > 1)  # a split stroke: do not join its pieces
@@ -206,8 +209,10 @@ def joints_plot(data: ReportData) -> go.Figure:
         lo, hi = (float(x) for x in data.joint_limits_deg[j])
         fig.add_trace(go.Scatter(x=t, y=data.joints_deg[keep, j], mode="lines", line=dict(color="#1f77b4", width=1),
                                  name=f"J{j + 1}", showlegend=False), row=row, col=col)
-        for y in (lo, hi):
-            fig.add_hline(y=y, line_color="#d62728", line_dash="dash", row=row, col=col)
+        ends = [float(t[0]), float(t[-1])] if len(t) else [0.0, 1.0]
+        fig.add_trace(go.Scatter(x=ends + [None] + ends, y=[lo, lo, None, hi, hi], mode="lines", hoverinfo="skip",
+                                 line=dict(color="#d62728", dash="dash", width=1), showlegend=False,
+                                 name=f"J{j + 1} limits"), row=row, col=col)  # a trace: add_hline is slow here
         span = hi - lo
         fig.update_yaxes(range=[lo - 0.05 * span, hi + 0.05 * span], title_text="deg", row=row, col=col)
     fig.update_xaxes(title_text="time s", row=3)

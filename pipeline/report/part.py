@@ -19,13 +19,17 @@ def _pct(x) -> str:
     return "–" if x is None else f"{100 * x:.1f} %"
 
 
-def planner_text(summary: dict) -> str:
-    """The planner as one line: the checkpoint (name, sha256 prefix and ocmg version) or where the paths came from."""
+def planner_text(summary: dict) -> tuple[str, str]:
+    """The planner as (what, detail): the model's checkpoint and its sha256, or where the paths came from."""
     model = summary.get("model")
-    if isinstance(model, dict):
-        sha = (model.get("sha256") or "")[:12]
-        return f"model {model.get('checkpoint', '?')} (sha256 {sha}…)"
-    return str(model or summary.get("plan", {}).get("planner", "?"))
+    if isinstance(model, dict):  # a checkpoint: its name and version where it has them, and its sha256
+        name = model.get("name") or model.get("checkpoint", "?")
+        version = f" {model['version']}" if model.get("version") else ""
+        return f"model {name}{version}", f"{model.get('checkpoint', '')} sha256 {model.get('sha256') or '?'}"
+    text = str(model or summary.get("plan", {}).get("planner", "?"))
+    if text.startswith("paths from "):
+        return "paths given", text
+    return text, ""
 
 
 def key_figures(summary: dict) -> str:
@@ -59,7 +63,7 @@ def key_figures(summary: dict) -> str:
         _figure("reachability", "all poses reachable" if reach_ok else f"{n_un} unreachable poses",
                 esc(f"presentations used: {', '.join(map(str, summary.get('presentations_used', [])))}"),
                 "good" if reach_ok else "bad"),
-        _figure("planner", planner_text(summary)),
+        _figure("planner", planner_text(summary)[0], esc(planner_text(summary)[1])),
         _figure("cell", str(summary.get("cell", "?")), esc(f"robot {summary.get('robot', '?')}")),
         _figure("config hash", str(summary.get("config_sha256", ""))[:16],
                 esc(f"ocmg {summary.get('ocmg_version', '?')}")),
