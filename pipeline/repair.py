@@ -4,7 +4,8 @@ ever more tilted) and a short raster (a single pass where the patch is narrow); 
 and painted; a few rounds at most, until the coverage target holds or no patch has a direction left to try.
 
 A patch keeps a direction that left it uncovered or that the robot could not reach for less than `min_reachable`
-of its poses only for that round: the next round tries its next direction. Patches left uncovered at the end are
+of its poses only for that round: the next round tries its next direction, and the last resort gives every face its
+own direction (grazing ones included). Patches left uncovered at the end are
 reported with their area and why (no direction left that the robot reaches, or the round limit). The plan that comes
 out is the input plan plus the repair paths, reached, retimed and simulated as one program, so every exporter
 writes them like any other path.
@@ -24,13 +25,16 @@ import trimesh
 from .paths import Paths
 from .raster import RasterConfig, face_set_paths, floor_z
 from .raster.passes import even_pitch_mm
-from .raster.regions import corner_components, nozzle_clear, perpendicular_basis
+from .raster.regions import corner_components, find_regions, nozzle_clear, perpendicular_basis, sprayable_sides
 from .reach import Reach, reach
 from .retime import Trajectory, retime, verify
 from .robot.cell import CellConfig
 from .simplify import RdpConfig, simplify
 from .simulate import (Coverage, GunConfig, PaintSurface, SimConfig, coverage_figures, paths_thickness,
                        simulate_paths, simulate_trajectory)
+
+
+REPAIR_TILTS_DEG = (0.0, 25.0, 45.0, 65.0, 80.0)  # per-face directions of the last resort reach grazing faces too
 
 
 @dataclass(frozen=True)
@@ -112,6 +116,19 @@ def patch_paths(surface: PaintSurface, faces: np.ndarray, direction: np.ndarray,
                           floor_z_mm, raster)
 
 
+def patch_paths_per_face(surface: PaintSurface, faces: np.ndarray, gun: GunConfig, spacing_mm: float,
+                         floor_z_mm: float | None, raster: RasterConfig) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The last resort for a patch no single direction sees enough of: every face gets its own direction (as the
+    raster planner chooses them, tilts up to REPAIR_TILTS_DEG), and the faces whose directions agree are rastered
+    together."""
+    sides = sprayable_sides(surface, gun.standoff_mm, floor_z_mm, REPAIR_TILTS_DEG, raster.azimuths,
+                            raster.behind * gun.standoff_mm, faces)
+    pitch = even_pitch_mm(gun, raster.ripple)
+    return [piece for g in find_regions(surface, sides) for piece in
+            face_set_paths(surface, sides.face[g], sides.normal[g], sides.approach[g], gun, pitch, spacing_mm,
+                           floor_z_mm, raster)]
+
+
 def concat_paths(*parts: Paths) -> Paths:
     """Paths one after the other, ids renumbered."""
     return Paths.from_list([p for part in parts for p in part])
@@ -142,14 +159,18 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, paint: Painter, sim
                 break
             if exhausted[faces].all():
                 continue
-            options = patch_directions(surface, faces, gun, fz, raster, config.min_visible)
+            options = patch_directions(surface, faces, gun, fz, raster, config.min_visible) + [None]
             k = int(tries[faces].max())
             if k >= len(options):
                 exhausted[faces] = True
                 continue
             tries[faces] = k + 1
-            pieces += patch_paths(surface, faces, options[k], gun, sim.pose_spacing_mm, fz, raster)
-            n_patches += 1
+            if options[k] is None:  # no single direction left: one per face
+                new = patch_paths_per_face(surface, faces, gun, sim.pose_spacing_mm, fz, raster)
+            else:
+                new = patch_paths(surface, faces, options[k], gun, sim.pose_spacing_mm, fz, raster)
+            pieces += new
+            n_patches += bool(new)
         if not pieces:
             break
         kept, laid = paint(Paths.from_list(pieces))

@@ -61,14 +61,14 @@ def test_a_plan_on_target_is_left_alone():
 
 
 def test_what_no_direction_reaches_is_reported_with_its_area():
-    """A 25 mm slot 120 mm deep: its walls are visible from outside, but no nozzle at 120 mm fits in front of them."""
-    part = solid([box([-200, -150, 0], [200, 150, 200])], [box([-150, -12.5, 80], [150, 12.5, 201])])
+    """A 10 mm slot 120 mm deep: its walls are visible from outside, but no nozzle 120 mm away sees their depths."""
+    part = solid([box([-200, -150, 0], [200, 150, 200])], [box([-150, -5, 80], [150, 5, 201])])
     surface = PaintSurface(part, SIM)
     paths, _ = plan_raster(surface, SIM.gun, True, SIM.pose_spacing_mm)
     fixed, log = repair_poses(surface, paths, SIM, SIM.gun, RepairConfig(target=0.999))
     left = log["patches_left"]
     assert log["coverage_after"] < 0.999 and left["count"] >= 1 and left["area_mm2"] > 1000
-    deep = [p for p in left["largest"] if p["centre_mm"][2] < 170 and abs(p["centre_mm"][1]) < 13]
+    deep = [p for p in left["largest"] if p["centre_mm"][2] < 170 and abs(p["centre_mm"][1]) < 6]
     assert deep and all(p["reason"].startswith("no direction reaches it") for p in deep)
     assert log["coverage_after"] >= log["coverage_before"]
 

@@ -72,13 +72,14 @@ def back_clearance(surface: PaintSurface, nozzles_mm: np.ndarray, approach: np.n
 
 
 def sprayable_sides(surface: PaintSurface, standoff_mm: float, floor_z_mm: float | None,
-                    tilts_deg: tuple[float, ...], azimuths: int, behind_mm: float) -> Sides:
+                    tilts_deg: tuple[float, ...], azimuths: int, behind_mm: float,
+                    faces: np.ndarray | None = None) -> Sides:
     """The sides of the paintable exterior the gun can reach at its stand-off, each with its spray direction.
 
     One-sided surfaces (closed solids) offer the outward side of each exterior face; two-sided ones (open shells)
     both sides. Sides no direction reaches are left out (the repair step reports what stays unpainted). behind_mm: free
-    room needed behind the nozzle (see nozzle_clear)."""
-    faces = np.flatnonzero(surface.exterior)
+    room needed behind the nozzle (see nozzle_clear). faces: only these (default: the whole paintable exterior)."""
+    faces = np.flatnonzero(surface.exterior) if faces is None else np.asarray(faces, int)
     signs = [1.0, -1.0] if surface.two_sided else [1.0]
     face = np.concatenate([faces for _ in signs])
     normal = np.concatenate([s * surface.normals[faces] for s in signs])
