@@ -236,7 +236,7 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
         trajectory = retime(paths, reached, cell, mesh)
         problems = tuple(trajectory.problems) + tuple(verify(trajectory, cell))
         final = simulate_trajectory(surface, trajectory.positions_mm, trajectory.approach, trajectory.time_s,
-                                    trajectory.spray, sim)
+                                    trajectory.spray, sim, groups=trajectory.presentation)
         seconds["final_program"] = round(time.perf_counter() - start - seconds["rounds"], 2)
     else:
         final = coverage
