@@ -215,9 +215,12 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
         "ocmg_version": __version__,
         "seconds": timings,
     }
-    data = report_data(part, simple, reached, trajectory, coverage, settings.cell)
-    files["report.npz"] = data.to_bytes()
-    files["report.html"] = part_report(summary, data).encode()
+    try:
+        data = report_data(part, simple, reached, trajectory, coverage, settings.cell)
+        files["report.npz"] = data.to_bytes()
+        files["report.html"] = part_report(summary, data).encode()
+    except Exception as err:  # the program is worth having without its page
+        problems.append(f"report not drawn: {type(err).__name__}: {err}")
     lap("report")
     files["summary.json"] = json_bytes(summary)
     return summary, files

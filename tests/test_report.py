@@ -101,6 +101,18 @@ def test_a_scanned_cloud_gets_a_report_without_film(tmp_path):
     assert (out / "scan" / "report.html").stat().st_size < 3_000_000
 
 
+def test_text_in_figure_json_cannot_end_its_script_element():
+    import plotly.graph_objects as go
+
+    from ocmg.report.html import figure_block
+
+    text = "</script><script>alert(1)</script>&"
+    block = figure_block(go.Figure(go.Scatter(x=[0], y=[0], text=[text])), "d")
+    assert block.count("</script>") == 1 and "<script>alert" not in block
+    blob = block.split('data-target="d">')[1].removesuffix("</script>")
+    assert json.loads(blob)["data"][0]["text"] == [text]  # the browser's JSON.parse reads the same text back
+
+
 def test_report_data_rejects_a_foreign_file(tmp_path):
     from ocmg.report import ReportData
 

@@ -97,8 +97,8 @@ def report_data(part, paths, reached, trajectory, coverage, cell) -> ReportData:
                                weights=coverage.face_areas_mm2[ext])
     else:
         edges, area = np.zeros(0), np.zeros(0)
-        if part.mesh is not None:
-            vertices, faces = _coarse_input_mesh(part.mesh)
+        if part.mesh is not None:  # one colour: no need to subdivide
+            vertices, faces = _coarse_input_mesh(part.mesh, subdivide=False)
         else:
             vertices, faces = np.zeros((0, 3)), np.zeros((0, 3), int)
         thickness = np.full(len(faces), np.nan)
@@ -182,9 +182,10 @@ def _welded(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.nda
     return unique, inverse.reshape(-1)[faces]
 
 
-def _coarse_input_mesh(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
-    """The input mesh with at most MAX_DISPLAY_FACES faces: decimated when finer than that, then subdivided (longest
-    edge bisection) as finely as the budget allows so that the film's variation across large faces still shows."""
+def _coarse_input_mesh(mesh: trimesh.Trimesh, subdivide: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """The input mesh with at most MAX_DISPLAY_FACES faces: decimated when finer than that, then (subdivide=True)
+    subdivided by longest-edge bisection as finely as the budget allows, so that the film's variation across large
+    faces still shows."""
     from ..simulate import subdivide_triangles
 
     vertices, faces = np.asarray(mesh.vertices, float), np.asarray(mesh.faces)
@@ -196,7 +197,7 @@ def _coarse_input_mesh(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
         vertices, faces = np.asarray(o3d_mesh.vertices), np.asarray(o3d_mesh.triangles)
     triangles = vertices[faces]
     edge_mm = float(np.linalg.norm(np.ptp(vertices, axis=0))) / 8
-    while True:  # halve the edge while the result stays within budget
+    while subdivide:  # halve the edge while the result stays within budget
         try:
             finer, _ = subdivide_triangles(triangles, edge_mm / 2, MAX_DISPLAY_FACES)
         except ValueError:

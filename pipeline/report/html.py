@@ -9,7 +9,6 @@ from __future__ import annotations
 import base64
 import gzip
 import html
-import json
 from functools import lru_cache
 
 import plotly.io as pio
@@ -65,11 +64,6 @@ def esc(value) -> str:
     return html.escape(str(value), quote=True)
 
 
-def script_json(obj) -> str:
-    """JSON that can sit inside a <script> element: <, >, & (and the JS line separators) as \\u escapes."""
-    return json.dumps(obj, separators=(",", ":"), allow_nan=False).translate(_JSON_IN_SCRIPT)
-
-
 @lru_cache(maxsize=1)
 def plotly_bundle_b64() -> str:
     """plotly.js, gzip-compressed, base64 (computed once per process)."""
@@ -79,7 +73,8 @@ def plotly_bundle_b64() -> str:
 
 
 def figure_block(fig, div_id: str) -> str:
-    """A div and the figure's JSON for the loader to draw into it."""
+    """A div and the figure's JSON for the loader to draw into it (<, >, & in the JSON as \\u escapes, so no text
+    in it can end the <script> element)."""
     blob = pio.to_json(fig, validate=False, pretty=False).translate(_JSON_IN_SCRIPT)
     return (f'<div id="{esc(div_id)}" class="plot"></div>\n'
             f'<script type="application/json" class="ocmg-figure" data-target="{esc(div_id)}">{blob}</script>')
