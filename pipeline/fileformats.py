@@ -107,8 +107,8 @@ def read_pcd(data: bytes) -> tuple[np.ndarray | None, int]:
     if not (len(sizes) == len(types) == len(counts) == n_fields):
         raise FormatProblem(f"PCD header lists {n_fields} fields but {len(sizes)} sizes, {len(types)} types and "
                             f"{len(counts)} counts")
-    if any((t, s) not in PCD_TYPES for t, s in zip(types, sizes)) or min(counts) < 1:
-        raise FormatProblem("PCD header has an unknown field type, size or count")
+    if any((t, s) not in PCD_TYPES for t, s in zip(types, sizes)) or not 1 <= min(counts) <= max(counts) <= 4096:
+        raise FormatProblem("PCD header has an unknown field type or size, or a count outside 1-4096")
     width = _count((header.get("WIDTH") or ["?"])[0], "the PCD WIDTH")
     height = _count((header.get("HEIGHT") or ["1"])[0], "the PCD HEIGHT")
     points = _count((header.get("POINTS") or [str(width * height)])[0], "the PCD POINTS")

@@ -44,7 +44,7 @@ class IngestConfig:
     typical_size_mm: the size range of painting-cell parts used to infer units from the bounding box.
     max_faces / max_file_mb: larger inputs are refused rather than stalling a batch.
     min_cloud_points / min_extent_mm: smaller scans and parts are refused rather than planned (a scan of three
-    points is a broken file, not a part)."""
+    points is a broken file, not a part); so are coordinates beyond max_coordinate_mm (10 km) from the origin."""
 
     units: str | None = None
     typical_size_mm: tuple[float, float] = (100.0, 3000.0)
@@ -52,6 +52,7 @@ class IngestConfig:
     max_file_mb: float = 512.0
     min_cloud_points: int = 500
     min_extent_mm: float = 10.0
+    max_coordinate_mm: float = 1e7
 
 
 @dataclass(frozen=True)
@@ -282,6 +283,9 @@ def ingest(path, config: IngestConfig = IngestConfig()) -> Part:
         units, reason = infer_units(float(extents.max()), config.typical_size_mm)
     log.append(f"units: {units} ({reason})")
     scale = MM_PER_UNIT[units]
+    if (far := float(np.abs(coords).max()) * scale) > config.max_coordinate_mm:
+        raise IngestError(path, f"coordinates reach {far:.3g} mm from the origin, beyond "
+                                f"{config.max_coordinate_mm:.3g} mm: not a part in a painting cell")
 
     if mesh is not None:
         mesh = _repair(trimesh.Trimesh(coords * scale, mesh.faces, process=False), log)

@@ -135,9 +135,10 @@ class Guard:
         self.pool = None
 
     def __call__(self, reader: str, path: Path, timeout_s: int = READ_TIMEOUT_S):
-        if self.pool is None:
+        if self.pool is None:  # started and ready (imports done) before any read is timed
             self.pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
                                             initializer=_limit_worker, initargs=(MEMORY_BOUND_MB,))
+            self.pool.submit(int).result(timeout=600)
         future = self.pool.submit(_read, reader, str(path), timeout_s)
         try:
             return future.result(timeout=timeout_s * 3)

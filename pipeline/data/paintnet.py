@@ -66,6 +66,8 @@ def read_split(category_dir: Path, split: str) -> list[str]:
         raise FileNotFoundError(f"{file}: split file is missing") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise ValueError(f"{file}: not valid JSON ({err})") from None
+    except RecursionError:
+        raise ValueError(f"{file}: not valid JSON (nested too deeply)") from None
     if not isinstance(names, list) or not all(isinstance(n, (str, int)) for n in names):
         raise ValueError(f"{file}: expected a JSON list of sample names")
     return [str(n) for n in names]
