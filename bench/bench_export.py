@@ -7,8 +7,10 @@ joints from the OPW IK. Run: .venv/bin/python bench/bench_export.py [--repeats 7
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -77,21 +79,25 @@ def main():
     for exporter, options in plan.chosen:
         times = []
         for _ in range(args.repeats):
+            fresh = replace(program)        # a new Program: its shared targets are built again
             t0 = time.perf_counter()
-            exporter.export(program, dict(options))
+            exporter.export(fresh, dict(options))
             times.append(time.perf_counter() - t0)
         per[exporter.name] = statistics.median(times)
-    total = []
+    total, cpu = [], []
     for _ in range(args.repeats):
-        t0 = time.perf_counter()
-        files = export(program, plan)
+        fresh = replace(program)
+        t0, c0 = time.perf_counter(), time.process_time()
+        files = export(fresh, plan)
         total.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     print(f"30-path job: {len(program.trajectory.time_s)} samples, {int(program.trajectory.spray.sum())} painting; "
           f"{len(files)} files, {sum(map(len, files.values())) / 1e6:.1f} MB")
     for name, s in per.items():
         print(f"  {name:17s} {1000 * s:7.1f} ms (median of {args.repeats})")
-    print(f"  all formats (plan: {', '.join(plan.names)}): {1000 * statistics.median(total):.1f} ms median, "
-          f"target < 200 ms")
+    print(f"  all formats (plan: {', '.join(plan.names)}): {1000 * statistics.median(total):.1f} ms median "
+          f"wall, {1000 * statistics.median(cpu):.1f} ms CPU, "
+          f"target < 200 ms; {os.cpu_count()} CPU cores, load average {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

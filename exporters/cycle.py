@@ -1,6 +1,6 @@
 """A Program as the controller exporters see it: one motion target per distinct trajectory sample, with the move
 type, speed, stop point, gun switching and presentation of each, plus the helpers every controller format needs
-(arm configuration from the IK branch, identifier sanitising, splitting into chunks).
+(arm configuration from the IK branch, identifier sanitising, splitting by a line budget).
 
 Targets are the trajectory's own samples (every ~10 mm while painting at 250 mm/s), so a controller replays the
 timed path that was simulated; repeats of one posture (the robot standing still while the part is re-presented)
@@ -171,10 +171,17 @@ def euler_deg(R: np.ndarray, seq: str) -> np.ndarray:
         return Rotation.from_matrix(R).as_euler(seq, degrees=True)
 
 
-def chunks(count: int, size: int) -> list[range]:
-    """range(count) cut into consecutive ranges of at most size items (at least one range)."""
-    size = max(1, int(size))
-    return [range(a, min(a + size, count)) for a in range(0, max(count, 1), size)]
+def split_lines(lines_per_item: list[int], budget: int) -> list[range]:
+    """Consecutive ranges of items whose lines add up to at most `budget` each (an item never splits; at least one
+    item per range, and one empty range when there are no items)."""
+    out, start, used = [], 0, 0
+    for i, n in enumerate(lines_per_item):
+        if used + n > budget and i > start:
+            out.append(range(start, i))
+            start, used = i, 0
+        used += n
+    out.append(range(start, len(lines_per_item)))
+    return out
 
 
 def rows_text(fmt: str, *columns: np.ndarray) -> list[str]:

@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ocmg.plugins import Exporter, Option, parse_bool
+from ocmg.plugins import Exporter, Option, int_range, parse_bool
 
-from .cycle import AIR, PAINT, arm_branch, chunks, clean, cycle_of, euler_deg, identifier, number, rows_text, turns
+from .cycle import AIR, PAINT, arm_branch, clean, euler_deg, identifier, number, rows_text, split_lines, turns
 
 RESERVED = frozenset("""CALL END IF JMP LBL PAUSE ABORT WAIT SELECT ELSE FOR ENDFOR DO DI RO RI AO AI GO GI UO UI SO SI
 R PR P SKIP OFFSET TOOL_OFFSET PTH CNT FINE ON OFF AND OR NOT MOD DIV TIMER UFRAME UTOOL""".split())
@@ -24,32 +24,11 @@ NAME_LEN = 36            # program names on R-30iB (older controllers: 8)
 DATE = "DATE 00-01-01  TIME 00:00:00"     # fixed: the same job always gives the same bytes
 
 
-def _cnt(value) -> int:
-    v = int(value)
-    if not 0 <= v <= 100:
-        raise ValueError(f"CNT is 0..100, got {value!r}")
-    return v
-
-
-def _count(value) -> int:
-    v = int(value)
-    if v < 20:
-        raise ValueError(f"must be >= 20, got {value!r}")
-    return v
-
-
-def _output(value) -> int:
-    v = int(value)
-    if v < 1:
-        raise ValueError(f"must be >= 1, got {value!r}")
-    return v
-
-
 OPTIONS = (
-    Option("cnt", 50, "CNT value (0..100) of blended moves", _cnt),
-    Option("max_lines", 5000, "most /MN lines of one program before the job is split", _count),
-    Option("output", None, "digital output DO[n] of the gun (default: the cell's tool.spray_output)", _output),
-    Option("joint_percent", 100, "speed of air (J) moves in percent", _output),
+    Option("cnt", 50, "CNT value (0..100) of blended moves", int_range(0, 100)),
+    Option("max_lines", 5000, "most /MN lines of one program before the job is split", int_range(20)),
+    Option("output", None, "digital output DO[n] of the gun (default: the cell's tool.spray_output)", int_range(1)),
+    Option("joint_percent", 100, "speed of air (J) moves in percent", int_range(1, 100)),
     Option("comments", True, "comment lines at presentations and paths", parse_bool),
 )
 
@@ -60,6 +39,17 @@ def _config(branch: np.ndarray, joints: np.ndarray) -> list[str]:
     up = np.where(branch[:, 1] == 0, "U", "D")
     front = np.where(branch[:, 0] == 0, "T", "B")
     return [f"'{f} {u} {b}, {a}, {d}, {e}'" for f, u, b, (a, d, e) in zip(flip, up, front, t.tolist())]
+
+
+def _frame_notes(c) -> list[str]:
+    """Comment lines with the gun TCP (UTOOL[1]) and each presentation's user frame (UFRAME[p + 1]) to teach."""
+    notes = []
+    for what, T in [("UTOOL[1] gun TCP", c.tool)] + [(f"UFRAME[{p + 1}] part at presentation {p}", T)
+                                                      for p, T in enumerate(c.part_to_base)]:
+        a = euler_deg(T[:3, :3], "xyz")
+        notes.append(f"! {what}: X {number(T[0, 3], 3)} Y {number(T[1, 3], 3)} Z {number(T[2, 3], 3)} "
+                     f"W {number(a[0], 4)} P {number(a[1], 4)} R {number(a[2], 4)} ;")
+    return notes
 
 
 def _header(name: str, comment: str, n_lines: int) -> list[str]:
@@ -80,14 +70,14 @@ def _program(name: str, body: list[str], positions: list[str]) -> bytes:
 
 
 def fanuc_ls(program, options) -> dict[str, bytes]:
-    c = cycle_of(program)
+    c = program.targets
     cell = program.cell
     name = identifier(program.part_name, NAME_LEN - 4, RESERVED, upper=True)
     out = options["output"] or cell.tool.spray_output
     config = _config(arm_branch(cell.robot, c.joints_deg), c.joints_deg)
     wpr = euler_deg(c.rotations, "xyz")      # W about X, P about Y, R about Z
     m = cell.motion
-    speed = {PAINT: m.paint_speed_mm_s, 1: m.approach_speed_mm_s}
+    speed = {PAINT: number(m.paint_speed_mm_s, 0), 1: number(m.approach_speed_mm_s, 0)}
     ext = {"turntable_deg": ("E1", "deg"), "track_mm": ("E2", "mm")}
 
     coords = rows_text("\tX = %.3f mm,\tY = %.3f mm,\tZ = %.3f mm,\n\tW = %.4f deg,\tP = %.4f deg,\tR = %.4f deg",
@@ -100,8 +90,12 @@ def fanuc_ls(program, options) -> dict[str, bytes]:
         return (f"P[{k}]{{\n   GP1:\n\tUF : {int(c.presentation[i]) + 1}, UT : 1,\t\tCONFIG : {config[i]},\n"
                 f"{coords[i]}{extra[i]}\n}};")
 
-    # Lines per target: one motion, at most two comments, a WAIT and a UFRAME_NUM.
-    parts = chunks(len(c), max(1, (options["max_lines"] - 4) // 5))
+    notes = _frame_notes(c)
+    comments = options["comments"]
+    new_frame = np.r_[True, np.diff(c.presentation) != 0]
+    lines_of = (1 + (c.change & comments) + (c.gun_on & comments) + new_frame + (c.dwell_s > 0)).tolist()
+    # Every program starts with UTOOL_NUM and UFRAME_NUM; the main one also lists the frames.
+    parts = split_lines(lines_of, options["max_lines"] - 2 - len(notes))
     programs: list[tuple[str, list[str], list[str]]] = []
     for part_no, rng in enumerate(parts, start=1):
         sub = name if len(parts) == 1 else f"{name}_{part_no}"
@@ -122,20 +116,12 @@ def fanuc_ls(program, options) -> dict[str, bytes]:
             if c.move[i] == AIR:
                 body.append(f"J P[{k}] {options['joint_percent']}% {term}{tb} ;")
             else:
-                body.append(f"L P[{k}] {number(speed[int(c.move[i])], 0)}mm/sec {term}{tb} ;")
+                body.append(f"L P[{k}] {speed[int(c.move[i])]}mm/sec {term}{tb} ;")
             if c.dwell_s[i] > 0:
                 body.append(f"WAIT {number(c.dwell_s[i], 2)}(sec) ;")
             positions.append(position(k, i))
         programs.append((sub, body, positions))
 
-    notes = []
-    a = euler_deg(c.tool[:3, :3], "xyz")
-    notes.append(f"! UTOOL[1] gun TCP: X {number(c.tool[0, 3], 3)} Y {number(c.tool[1, 3], 3)} "
-                 f"Z {number(c.tool[2, 3], 3)} W {number(a[0], 4)} P {number(a[1], 4)} R {number(a[2], 4)} ;")
-    for p, T in enumerate(c.part_to_base):
-        a = euler_deg(T[:3, :3], "xyz")
-        notes.append(f"! UFRAME[{p + 1}] part at presentation {p}: X {number(T[0, 3], 3)} Y {number(T[1, 3], 3)} "
-                     f"Z {number(T[2, 3], 3)} W {number(a[0], 4)} P {number(a[1], 4)} R {number(a[2], 4)} ;")
     if len(programs) == 1:
         sub, body, positions = programs[0]
         return {f"{name}.ls": _program(name, notes + body, positions)}

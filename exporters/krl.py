@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ocmg.plugins import Exporter, Option, parse_bool
+from ocmg.plugins import Exporter, Option, int_range, parse_bool
 
-from .cycle import AIR, PAINT, arm_branch, clean, cycle_of, euler_deg, identifier, number, rows_text
+from .cycle import AIR, PAINT, arm_branch, clean, euler_deg, identifier, number, rows_text
 
 RESERVED = frozenset("""AND ANIN ANOUT B_AND B_NOT B_OR B_EXOR BOOL BRAKE C_DIS C_ORI C_PTP C_VEL CASE CAST_FROM
 CAST_TO CHAR CIRC CIRC_REL CONST CONTINUE DEF DEFAULT DEFDAT DEFFCT DELAY DECL DIGIN DISTANCE DO ELSE END ENDDAT
@@ -27,17 +27,10 @@ SIGNAL STRUC SWITCH THEN TO TRIGGER TRUE UNTIL WAIT WHEN WHILE FRAME POS E6POS A
 NAME_LEN = 24            # KRL names: at most 24 characters
 
 
-def _positive_int(value) -> int:
-    v = int(value)
-    if v < 1:
-        raise ValueError(f"must be >= 1, got {value!r}")
-    return v
-
-
 OPTIONS = (
     Option("apo_mm", 10.0, "approximation distance $APO.CDIS (mm) of blended LIN moves", float),
-    Option("output", None, "digital output $OUT[n] of the gun (default: the cell's tool.spray_output)", _positive_int),
-    Option("ptp_percent", 100, "PTP velocity of air moves, BAS(#VEL_PTP, percent)", _positive_int),
+    Option("output", None, "digital output $OUT[n] of the gun (default: the cell's tool.spray_output)", int_range(1)),
+    Option("ptp_percent", 100, "PTP velocity of air moves, BAS(#VEL_PTP, percent)", int_range(1, 100)),
     Option("comments", True, "comment lines at presentations and paths", parse_bool),
 )
 
@@ -53,7 +46,7 @@ def _frame(p, abc) -> str:
 
 
 def krl(program, options) -> dict[str, bytes]:
-    c = cycle_of(program)
+    c = program.targets
     cell = program.cell
     name = identifier(program.part_name, NAME_LEN, RESERVED, upper=True)
     out = options["output"] or cell.tool.spray_output

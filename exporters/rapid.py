@@ -16,9 +16,9 @@ import re
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ocmg.plugins import Exporter, Option, parse_bool
+from ocmg.plugins import Exporter, Option, int_range, parse_bool
 
-from .cycle import AIR, arm_branch, chunks, clean, cycle_of, identifier, number, rows_text
+from .cycle import AIR, arm_branch, clean, identifier, number, rows_text, split_lines
 
 # RAPID reserved words (RAPID Overview, "Reserved words"), compared case-insensitively.
 RESERVED = frozenset("""ALIAS AND BACKWARD CASE CONNECT CONST DEFAULT DIV DO ELSE ELSEIF ENDFOR ENDFUNC ENDIF ENDMODULE
@@ -27,6 +27,7 @@ NOVIEW OR PERS PROC RAISE READONLY RECORD RETRY RETURN STEP SYSMODULE TEST THEN 
 WHILE WITH XOR""".split())
 NAME_LEN = 32            # RAPID identifiers: at most 32 characters
 UNUSED_AXIS = "9E+09"
+ROUTINE_OVERHEAD = 9     # MODULE, 2 triggdata, blank, PROC, 2 TriggIO, ENDPROC, ENDMODULE
 _ZONE = re.compile(r"^(fine|z\d+)$")
 _SPEED = re.compile(r"^v?(\d+(\.\d+)?)$")
 
@@ -56,7 +57,7 @@ OPTIONS = (
     Option("zone", "z10", "zonedata of the blended moves (fine or zN)", _zone),
     Option("speed", None, "painting TCP speed, vN or N mm/s (default: the cell's paint speed)", _speed),
     Option("signal", "doSpray", "digital output that drives the gun (as named in the I/O configuration)", _signal),
-    Option("max_lines", 5000, "most lines of one routine module before the program is split", int),
+    Option("max_lines", 5000, "most lines of one routine module before the program is split", int_range(20)),
     Option("mass_kg", 2.5, "gun mass for the tooldata load", float),
     Option("comments", True, "comment lines at presentations and paths", parse_bool),
 )
@@ -77,7 +78,7 @@ def _extax(values, names) -> str:
 
 
 def rapid(program, options) -> dict[str, bytes]:
-    c = cycle_of(program)
+    c = program.targets
     cell = program.cell
     name = identifier(program.part_name, NAME_LEN - 4, RESERVED)     # room for the _NNN routine suffix
     zone, signal = options["zone"], options["signal"]
@@ -88,51 +89,43 @@ def rapid(program, options) -> dict[str, bytes]:
     speeds = {0: "vPaint", 1: "vApproach", 2: "vAir"}
     pres_count = len(c.part_to_base)
 
-    # Each routine: about 2 lines per target (declaration and move) plus a few; keep under max_lines.
-    per_routine = max(1, (int(options["max_lines"]) - 12) // 3)
-    parts = chunks(len(c), per_routine)
-    files: dict[str, bytes] = {}
-    routine_names = []
     q = Rotation.from_matrix(c.rotations).as_quat()                       # x, y, z, w
     q[q[:, 3] < 0] *= -1
     robtargets = rows_text("[%.3f,%.3f,%.3f],[%.8f,%.8f,%.8f,%.8f],[%d,%d,%d,%d]", clean(c.positions_mm, 3),
                            clean(q[:, [3, 0, 1, 2]], 8), quadrant, cfx)
-    eax = {}
-    for k, rng in enumerate(parts, start=1):
+    eax = {key: _extax(key, c.extax_names) for key in set(map(tuple, c.extax))}
+    blocks = []                                          # per target: (declaration, body lines)
+    for i in range(len(c)):
+        target, wobj = f"p{i}", f"wPart{c.presentation[i]}"
+        body = []
+        if c.change[i] and options["comments"]:
+            body.append(f"    ! presentation {c.presentation[i]}: " + _presentation_text(cell, c, i))
+        if options["comments"] and c.gun_on[i]:
+            body.append(f"    ! path {program.trajectory.path_id[c.sample[i]]}")
+        z = "fine" if c.stop[i] else zone
+        sp = speeds[int(c.move[i])]
+        if c.gun_on[i] or c.gun_off[i]:
+            body.append(f"    TriggL {target},{sp},{'gunOn' if c.gun_on[i] else 'gunOff'},{z},tGun\\WObj:={wobj};")
+        elif c.move[i] == AIR:
+            body.append(f"    MoveJ {target},{sp},{z},tGun\\WObj:={wobj};")
+        else:
+            body.append(f"    MoveL {target},{sp},{z},tGun\\WObj:={wobj};")
+        if c.dwell_s[i] > 0:
+            body.append(f"    WaitTime {number(c.dwell_s[i], 3)};")
+        blocks.append((f"  LOCAL CONST robtarget {target} := [{robtargets[i]},{eax[tuple(c.extax[i])]}];", body))
+
+    files: dict[str, bytes] = {}
+    routine_names = []
+    for k, rng in enumerate(split_lines([1 + len(b) for _, b in blocks], options["max_lines"] - ROUTINE_OVERHEAD),
+                            start=1):
         rname = f"{name}_{k}"
         routine_names.append(rname)
-        decl, body = [], []
-        uses_on = uses_off = False
-        for i in rng:
-            target = f"p{i}"
-            key = tuple(c.extax[i])
-            if key not in eax:
-                eax[key] = _extax(c.extax[i], c.extax_names)
-            decl.append(f"  LOCAL CONST robtarget {target} := [{robtargets[i]},{eax[key]}];")
-            wobj = f"wPart{c.presentation[i]}"
-            if c.change[i] and options["comments"]:
-                body.append(f"    ! presentation {c.presentation[i]}: " + _presentation_text(cell, c, i))
-            if options["comments"] and c.gun_on[i]:
-                body.append(f"    ! path {program.trajectory.path_id[c.sample[i]]}")
-            z = "fine" if c.stop[i] else zone
-            sp = speeds[int(c.move[i])]
-            if c.gun_on[i] or c.gun_off[i]:
-                trig = "gunOn" if c.gun_on[i] else "gunOff"
-                uses_on |= bool(c.gun_on[i])
-                uses_off |= bool(c.gun_off[i])
-                body.append(f"    TriggL {target},{sp},{trig},{z},tGun\\WObj:={wobj};")
-            elif c.move[i] == AIR:
-                body.append(f"    MoveJ {target},{sp},{z},tGun\\WObj:={wobj};")
-            else:
-                body.append(f"    MoveL {target},{sp},{z},tGun\\WObj:={wobj};")
-            if c.dwell_s[i] > 0:
-                body.append(f"    WaitTime {number(c.dwell_s[i], 3)};")
-        trig_decl = ([f"  LOCAL VAR triggdata gunOn;"] if uses_on else []) + \
-                    ([f"  LOCAL VAR triggdata gunOff;"] if uses_off else [])
-        setup = ([f"    TriggIO gunOn,0\\DOp:={signal},1;"] if uses_on else []) + \
-                ([f"    TriggIO gunOff,0\\DOp:={signal},0;"] if uses_off else [])
-        lines = [f"MODULE {rname}", *decl, *trig_decl, "", f"  PROC {rname}()", *setup, *body, "  ENDPROC",
-                 "ENDMODULE"]
+        uses = {t for i in rng for t, on in (("gunOn", c.gun_on[i]), ("gunOff", c.gun_off[i])) if on}
+        lines = [f"MODULE {rname}", *(blocks[i][0] for i in rng),
+                 *(f"  LOCAL VAR triggdata {t};" for t in ("gunOn", "gunOff") if t in uses), "",
+                 f"  PROC {rname}()",
+                 *(f"    TriggIO {t},0\\DOp:={signal},{v};" for t, v in (("gunOn", 1), ("gunOff", 0)) if t in uses),
+                 *(line for i in rng for line in blocks[i][1]), "  ENDPROC", "ENDMODULE"]
         files[f"{rname}.mod"] = ("\n".join(lines) + "\n").encode()
 
     tool = c.tool

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from scipy.spatial.transform import Rotation
 
-from ocmg.plugins import Exporter, Option, parse_bool
+from ocmg.plugins import Exporter, Option, int_range, parse_bool, positive_float
 
-from .cycle import AIR, PAINT, clean, cycle_of, identifier, number, rows_text
+from .cycle import AIR, PAINT, clean, identifier, number, rows_text
 
 RESERVED = frozenset("""and as assert break class continue def del elif else end except exec False finally for from
 global if import in is lambda local not or pass print raise return True try while with yield halt thread run join
@@ -22,27 +22,13 @@ kill enter_critical exit_critical""".split())
 NAME_LEN = 63
 
 
-def _positive(value) -> float:
-    v = float(value)
-    if v <= 0:
-        raise ValueError(f"must be > 0, got {value!r}")
-    return v
-
-
-def _output(value) -> int:
-    v = int(value)
-    if not 0 <= v <= 7:
-        raise ValueError(f"a standard digital output is 0..7, got {value!r}")
-    return v
-
-
 OPTIONS = (
     Option("blend_mm", 5.0, "blend radius r of blended moves (mm)", float),
-    Option("accel_m_s2", 1.2, "tool acceleration a of movel (m/s^2)", _positive),
-    Option("joint_speed_rad_s", 1.05, "joint speed v of movej (rad/s)", _positive),
-    Option("joint_accel_rad_s2", 1.4, "joint acceleration a of movej (rad/s^2)", _positive),
+    Option("accel_m_s2", 1.2, "tool acceleration a of movel (m/s^2)", positive_float),
+    Option("joint_speed_rad_s", 1.05, "joint speed v of movej (rad/s)", positive_float),
+    Option("joint_accel_rad_s2", 1.4, "joint acceleration a of movej (rad/s^2)", positive_float),
     Option("output", None, "standard digital output of the gun, 0..7 (default: the cell's tool.spray_output)",
-           _output),
+           int_range(0, 7)),
     Option("comments", True, "comment lines at presentations and paths", parse_bool),
 )
 
@@ -54,7 +40,7 @@ def _pose(p_mm, R) -> str:
 
 
 def urscript(program, options) -> dict[str, bytes]:
-    c = cycle_of(program)
+    c = program.targets
     cell = program.cell
     name = identifier(program.part_name, NAME_LEN, RESERVED).lower()
     out = cell.tool.spray_output if options["output"] is None else options["output"]

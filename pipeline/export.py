@@ -7,6 +7,7 @@ part.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, Iterable, Mapping
 
 import numpy as np
@@ -33,6 +34,14 @@ class Program:
     trajectory: Trajectory
     cell: CellConfig
     part_to_base: np.ndarray
+
+    @cached_property
+    def targets(self):
+        """The controller exporters' view of the job (ocmg.exporters.cycle.Cycle: one motion target per distinct
+        sample, move types, gun switching), built once per part and shared by every exporter that asks."""
+        from ocmg.exporters.cycle import cycle_of
+
+        return cycle_of(self)
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,31 @@ def parse_bool(value) -> bool:
 
 
 @dataclass(frozen=True)
+class int_range:
+    """Option parser: an integer from lo to hi (hi None: no upper bound). A class, so that it pickles."""
+
+    lo: int
+    hi: int | None = None
+
+    def __call__(self, value) -> int:
+        if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
+            raise ValueError(f"expected an integer, got {value!r}")
+        v = int(value)
+        if v < self.lo or (self.hi is not None and v > self.hi):
+            raise ValueError(f"expected an integer from {self.lo}" + (f" to {self.hi}" if self.hi is not None else
+                                                                          " up") + f", got {value!r}")
+        return v
+
+
+def positive_float(value) -> float:
+    """Option parser: a number > 0."""
+    v = float(value)
+    if not v > 0:
+        raise ValueError(f"expected a number > 0, got {value!r}")
+    return v
+
+
+@dataclass(frozen=True)
 class Option:
     """One exporter option. parse turns a command-line string (or a TOML value) into the value, raising ValueError
     on a bad one; default is used when the user gives none (None: the exporter derives it, e.g. from the cell)."""

@@ -3,6 +3,7 @@ samples, in the part frame, at every presentation), golden files, the registry, 
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -102,15 +103,18 @@ def test_golden_files(exporter):
         assert data == (folder / name).read_bytes(), f"{exporter.name}: {name} differs from the golden file"
 
 
-def test_long_programs_are_split_and_still_decode():
+def test_long_programs_are_split_within_the_line_limit_and_still_decode():
     program = small_program()
-    for e, key in ((rapid.exporter, "max_lines"), (fanuc_ls.exporter, "max_lines")):
-        files = e.export(program, e.resolve_options({key: 40}))
-        assert len(files) >= 4, e.name
-        if e.name == "fanuc-ls":
-            got = decode(e.name, files)
-            assert len(got.positions_mm) == len(cycle_of(program))
-            assert all(v.count(b"\n") < 40 + 120 * 6 for v in files.values())
+    n = len(cycle_of(program))
+    modules = rapid.exporter.export(program, rapid.exporter.resolve_options({"max_lines": 30}))
+    assert len(modules) >= 4 and all(v.count(b"\n") <= 30 for v in modules.values())
+    assert len(decode("rapid", modules).positions_mm) == n          # rapidchecker on every module, then the moves
+    programs = fanuc_ls.exporter.export(program, fanuc_ls.exporter.resolve_options({"max_lines": 20}))
+    counts = [int(re.search(rb"LINE_COUNT\t= (\d+);", v).group(1)) for v in programs.values()]
+    assert len(programs) >= 4 and max(counts) <= 20
+    assert len(decode("fanuc-ls", programs).positions_mm) == n      # the main program CALLs the parts in order
+    with pytest.raises(ExporterError, match="max_lines.*from 20"):
+        fanuc_ls.exporter.resolve_options({"max_lines": "5"}, "test")
 
 
 def test_identifiers_are_sanitised_per_language():
