@@ -192,8 +192,10 @@ def _open(browser, path: Path) -> tuple[list[dict], list[str]]:
         message = json.loads(entry["message"])["message"]
         if message["method"] == "Network.requestWillBeSent":
             params = message["params"]
+            url = params["request"]["url"]
+            assert urlparse(url).scheme not in ("http", "https", "ws", "wss", "ftp"), url
             if params.get("documentURL", "").startswith("file:"):
-                requests.append(params["request"]["url"])
+                requests.append(url)
     return console, requests
 
 
@@ -204,6 +206,8 @@ def _pixel_variance(png: bytes) -> float:
 
 
 def test_part_report_in_chromium_draws_the_3d_view_without_errors(browser, run_dir):
+    from selenium.webdriver.support.ui import WebDriverWait
+
     folder = part_folder(run_dir)
     console, requests = _open(browser, folder / "report.html")
     assert browser.execute_script("return document.body.dataset.plotted") == "yes"
@@ -219,6 +223,14 @@ def test_part_report_in_chromium_draws_the_3d_view_without_errors(browser, run_d
     assert len(browser.find_elements("css selector", ".js-plotly-plot")) == 5
     assert HOSTILE in browser.find_element("css selector", "p.sub").text
     assert not browser.find_elements("css selector", "img")
+    # each layer toggles from the legend
+    names = browser.execute_script("return document.getElementById('view-3d').data.map(t => t.name)")
+    assert {"film thickness", "spray-off moves"} <= set(names) and any(n.startswith("path ") for n in names)
+    entries = browser.find_elements("css selector", "#view-3d .legend .traces")
+    (film,) = [e for e in entries if e.text == "film thickness"]
+    film.find_element("css selector", "rect.legendtoggle").click()
+    hidden = "return document.getElementById('view-3d').data[0].visible"
+    WebDriverWait(browser, 10).until(lambda b: b.execute_script(hidden) == "legendonly")  # after the double-click wait
 
 
 def test_index_in_chromium_links_every_part_report_and_sorts(browser, run_dir):
