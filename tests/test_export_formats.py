@@ -180,3 +180,21 @@ def test_export_plan_survives_pickling_for_the_workers():
     plan = plan_exports(["urscript:blend_mm=2"])
     again = pickle.loads(pickle.dumps(plan))
     assert isinstance(again, ExportPlan) and again.to_dict() == plan.to_dict()
+
+
+def test_a_linear_track_is_an_external_axis_where_the_format_has_one():
+    from dataclasses import replace
+
+    program = small_program()
+    t = program.trajectory
+    track = np.round(np.linspace(0.0, 500.0, len(t.time_s)), 3)
+    moved = replace(program, trajectory=replace(t, track_mm=track))
+    c = cycle_of(moved)
+    assert c.extax_names == ("turntable_deg", "track_mm")
+    np.testing.assert_allclose(c.extax[:, 1], track[c.sample])
+    out = {e.name: b"".join(e.export(moved, e.resolve_options({})).values()).decode() for e in EXPORTERS}
+    i = len(c) // 2
+    last = f"{track[c.sample[i]]:.3f}"
+    assert f"robtarget p{i} := " in out["rapid"] and f",{last},9E+09,9E+09,9E+09,9E+09]];" in out["rapid"]
+    assert re.search(rf"DECL E6POS XP{i}=\{{[^}}]*E1 [-0-9.]+,E2 {last},", out["krl"])
+    assert f"E2 = {last} mm" in out["fanuc-ls"]
