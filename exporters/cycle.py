@@ -115,7 +115,7 @@ def cycle_of(program) -> Cycle:
     if pres.kind == "turntable":
         names.append("turntable_deg")
         columns.append(np.asarray(pres.angles_deg, float)[t.presentation[keep]])
-    track = np.asarray(getattr(t, "track_mm", np.zeros(n)), float)
+    track = np.asarray(t.track_mm, float)
     if np.any(track != 0.0):
         names.append("track_mm")
         columns.append(track[keep])
@@ -169,6 +169,11 @@ def euler_deg(R: np.ndarray, seq: str) -> np.ndarray:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         return Rotation.from_matrix(R).as_euler(seq, degrees=True)
+
+
+def comment_text(text: str, max_len: int = 80) -> str:
+    """A user-derived string safe inside a one-line comment: printable ASCII only, at most max_len characters."""
+    return re.sub(r"[^\x20-\x7e]", "?", text)[:max_len]
 
 
 def split_lines(lines_per_item: list[int], budget: int) -> list[range]:

@@ -17,7 +17,7 @@ import numpy as np
 
 from ocmg.plugins import Exporter, Option, int_range, parse_bool
 
-from .cycle import AIR, PAINT, arm_branch, clean, euler_deg, identifier, number, rows_text
+from .cycle import AIR, PAINT, arm_branch, clean, comment_text, euler_deg, identifier, number, rows_text
 
 RESERVED = frozenset("""AND ANIN ANOUT B_AND B_NOT B_OR B_EXOR BOOL BRAKE C_DIS C_ORI C_PTP C_VEL CASE CAST_FROM
 CAST_TO CHAR CIRC CIRC_REL CONST CONTINUE DEF DEFAULT DEFDAT DEFFCT DELAY DECL DIGIN DISTANCE DO ELSE END ENDDAT
@@ -56,7 +56,7 @@ def krl(program, options) -> dict[str, bytes]:
     abc = _abc(c.rotations)
     ext_index = {"turntable_deg": 0, "track_mm": 1}
 
-    dat = [f"DEFDAT {name}", f";{program.part_name}: painting program written by ocmg ({len(c)} targets)",
+    dat = [f"DEFDAT {name}", f";{comment_text(program.part_name)}: painting program written by ocmg ({len(c)} targets)",
            f"DECL FRAME TGUN={{{_frame(c.tool[:3, 3], _abc(c.tool[None, :3, :3])[0])}}}"]
     for p, T in enumerate(c.part_to_base):
         dat.append(f"DECL FRAME BPART{p}={{{_frame(T[:3, 3], _abc(T[None, :3, :3])[0])}}}")

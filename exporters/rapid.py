@@ -4,7 +4,7 @@ One main module `<NAME>.mod` holds the gun's `tooldata`, one `wobjdata` per pres
 turntable index or station, fixed in the world), the `speeddata` and routine `main`, which calls the path routines
 in order. The targets (`robtarget`: position in the presentation's work object, quaternion, `confdata` from the IK
 branch, external axes: the turntable angle as eax_a and the linear track as eax_b where the cell has them) and the
-moves live in routines of at most `max_lines` lines each, one module file per routine (`<NAME>_1.mod`, ...).
+moves live in routines `<NAME>_R1`, ... of modules `<NAME>_M1.mod`, ... of at most `max_lines` lines each.
 Painting moves are `MoveL`/`TriggL` with `zone` blending, stop points `fine`, air moves `MoveJ`; the gun switches
 path-synchronously, on the fly, with `TriggIO` (distance 0 from the end point of the move arriving at the first or
 last sample of a stroke) on the digital output `signal`.
@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 
 from ocmg.plugins import Exporter, Option, int_range, parse_bool
 
-from .cycle import AIR, arm_branch, clean, identifier, number, rows_text, split_lines
+from .cycle import AIR, arm_branch, clean, comment_text, identifier, number, rows_text, split_lines
 
 # RAPID reserved words (RAPID Overview, "Reserved words"), compared case-insensitively.
 RESERVED = frozenset("""ALIAS AND BACKWARD CASE CONNECT CONST DEFAULT DIV DO ELSE ELSEIF ENDFOR ENDFUNC ENDIF ENDMODULE
@@ -80,7 +80,9 @@ def _extax(values, names) -> str:
 def rapid(program, options) -> dict[str, bytes]:
     c = program.targets
     cell = program.cell
-    name = identifier(program.part_name, NAME_LEN - 4, RESERVED)     # room for the _NNN routine suffix
+    # The main module is NAME (with PROC main); part k is routine NAME_Rk in module NAME_Mk: modules, routines
+    # and data share one name space in a RAPID task.
+    name = identifier(program.part_name, NAME_LEN - 5, RESERVED | {"main"})
     zone, signal = options["zone"], options["signal"]
     paint_speed = options["speed"] or cell.motion.paint_speed_mm_s
     branch = arm_branch(cell.robot, c.joints_deg)
@@ -105,7 +107,8 @@ def rapid(program, options) -> dict[str, bytes]:
         z = "fine" if c.stop[i] else zone
         sp = speeds[int(c.move[i])]
         if c.gun_on[i] or c.gun_off[i]:
-            body.append(f"    TriggL {target},{sp},{'gunOn' if c.gun_on[i] else 'gunOff'},{z},tGun\\WObj:={wobj};")
+            trigg = "TriggJ" if c.move[i] == AIR else "TriggL"
+            body.append(f"    {trigg} {target},{sp},{'gunOn' if c.gun_on[i] else 'gunOff'},{z},tGun\\WObj:={wobj};")
         elif c.move[i] == AIR:
             body.append(f"    MoveJ {target},{sp},{z},tGun\\WObj:={wobj};")
         else:
@@ -118,18 +121,18 @@ def rapid(program, options) -> dict[str, bytes]:
     routine_names = []
     for k, rng in enumerate(split_lines([1 + len(b) for _, b in blocks], options["max_lines"] - ROUTINE_OVERHEAD),
                             start=1):
-        rname = f"{name}_{k}"
+        rname = f"{name}_R{k}"
         routine_names.append(rname)
         uses = {t for i in rng for t, on in (("gunOn", c.gun_on[i]), ("gunOff", c.gun_off[i])) if on}
-        lines = [f"MODULE {rname}", *(blocks[i][0] for i in rng),
+        lines = [f"MODULE {name}_M{k}", *(blocks[i][0] for i in rng),
                  *(f"  LOCAL VAR triggdata {t};" for t in ("gunOn", "gunOff") if t in uses), "",
                  f"  PROC {rname}()",
                  *(f"    TriggIO {t},0\\DOp:={signal},{v};" for t, v in (("gunOn", 1), ("gunOff", 0)) if t in uses),
                  *(line for i in rng for line in blocks[i][1]), "  ENDPROC", "ENDMODULE"]
-        files[f"{rname}.mod"] = ("\n".join(lines) + "\n").encode()
+        files[f"{name}_M{k}.mod"] = ("\n".join(lines) + "\n").encode()
 
     tool = c.tool
-    lines = [f"MODULE {name}", f"  ! {program.part_name}: painting program written by ocmg ({len(c)} targets, "
+    lines = [f"MODULE {name}", f"  ! {comment_text(program.part_name)}: painting program written by ocmg ({len(c)} targets, "
              f"{len(routine_names)} routine(s))",
              f"  PERS tooldata tGun := [TRUE,{_pose(tool[:3, 3], tool[:3, :3])},"
              f"[{number(options['mass_kg'], 2)},[0,0,100],[1,0,0,0],0,0,0]];"]

@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 
 from ocmg.plugins import Exporter, Option, int_range, parse_bool, positive_float
 
-from .cycle import AIR, PAINT, clean, identifier, number, rows_text
+from .cycle import AIR, PAINT, clean, comment_text, identifier, number, rows_text
 
 RESERVED = frozenset("""and as assert break class continue def del elif else end except exec False finally for from
 global if import in is lambda local not or pass print raise return True try while with yield halt thread run join
@@ -46,7 +46,7 @@ def urscript(program, options) -> dict[str, bytes]:
     out = cell.tool.spray_output if options["output"] is None else options["output"]
     m = cell.motion
     speed = {PAINT: m.paint_speed_mm_s / 1000.0, 1: m.approach_speed_mm_s / 1000.0}
-    lines = [f"def {name}():", f"  # {program.part_name}: painting program written by ocmg ({len(c)} targets)",
+    lines = [f"def {name}():", f"  # {comment_text(program.part_name)}: painting program written by ocmg ({len(c)} targets)",
              f"  set_tcp({_pose(c.tool[:3, 3], c.tool[:3, :3])})"]
     for p, T in enumerate(c.part_to_base):
         lines.append(f"  part_{p} = {_pose(T[:3, 3], T[:3, :3])}")

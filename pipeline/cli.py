@@ -16,6 +16,7 @@ COMMANDS = {  # name -> "module:click command", relative to this package
     "dataset": ".data.cli:dataset",
     "train": ".learning.cli:train",
     "predict": ".learning.cli:predict",
+    "models": ".cli_models:models",
     "simulate": ".sim_cli:simulate_cmd",
     "eval": ".sim_cli:eval_cmd",
     "report": ".cli_report:report",

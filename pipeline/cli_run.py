@@ -18,6 +18,16 @@ from .run import PartOutcome, RunSettings, file_sha256, run_batch
 STATUS_STYLE = {"done": "green", "skipped": "cyan", "failed": "red", "refused": "yellow"}
 
 
+def _model_file(value):
+    """--model (a file, a shipped model's name, or None for the default) -> the checkpoint file."""
+    from .models import resolve_model
+
+    try:
+        return resolve_model(value)
+    except FileNotFoundError as err:
+        raise click.UsageError(str(err))
+
+
 def _load_cell(path):
     """(cell, its [exporters.NAME] option tables): the tables belong to the export stage, not to the cell."""
     from .robot.cell import cell_from_dict, default_cell
@@ -36,8 +46,9 @@ def _load_cell(path):
 @click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Output folder: one sub-folder per part, plus manifest.json.")
-@click.option("--model", type=click.Path(exists=True, dir_okay=False, path_type=Path),
-              help="Planner checkpoint from `ocmg train` (best.pt).")
+@click.option("--model", metavar="CKPT|NAME",
+              help="Planner checkpoint from `ocmg train` (best.pt) or a shipped model's name (`ocmg models`); "
+                   "default: the shipped default model.")
 @click.option("--paths", "paths_dir", type=click.Path(exists=True, file_okay=False, path_type=Path),
               help="Use ready-made paths instead of a planner: <part file stem>.txt in the PaintNet format.")
 @click.option("--planner", type=click.Choice(["model", "raster", "paths"]), default=None,
@@ -68,6 +79,8 @@ def run(inputs, out_dir, model, paths_dir, planner, repair, coverage_target, cel
     """Plan, check, time and export spray-painting programs for part files and folders of them."""
     console = Console()
     planner = planner or ("paths" if paths_dir is not None else "model")
+    if planner == "model" and paths_dir is None:
+        model = _model_file(model)
     given = {"model": model, "paths": paths_dir}
     if planner == "raster" and (model or paths_dir):
         raise click.UsageError("--planner raster plans from the part alone: drop --model and --paths")

@@ -30,7 +30,6 @@ from .reach import reach
 from .repair import RepairConfig, repair
 from .retime import retime, verify
 from .robot.cell import CellConfig
-from .sample import sample_part
 from .report import part_report, report_data, write_index
 from .simplify import RdpConfig, simplify
 from .simulate import PaintSurface, SimConfig, simulate_trajectory
@@ -100,7 +99,7 @@ def file_sha256(path: Path) -> str:
 @lru_cache(maxsize=2)
 def _planner(checkpoint: str):
     """One loaded planner per process and checkpoint (worker processes load it once, not once per part)."""
-    from .learning.predict import load_planner
+    from .infer import load_planner
 
     return load_planner(checkpoint, device="cpu")
 
@@ -118,9 +117,9 @@ def plan_paths(part: Part, settings: RunSettings, surface: PaintSurface | None =
         if not file.is_file():
             raise FileNotFoundError(f"no ready-made paths for {part.source}: expected {file}")
         return read_trajectory(file), {"planner": f"paths from {file}"}
-    planner = _planner(settings.model)
-    cloud = sample_part(part, planner.scale_mm, planner.n_points, settings.seed)
-    prediction = planner.predict(cloud.points_nu, cloud.normalization, settings.seed)
+    from .infer import predict_part
+
+    prediction = predict_part(_planner(settings.model), part, settings.seed)
     result = concatenate(prediction, settings.concat)
     return result.paths, {"planner": "model", "concatenation": result.to_dict()}
 

@@ -205,16 +205,16 @@ def check_rapid(modules: dict[str, str], signals=("doSpray",)) -> Decoded:
                 walk(instr)
             elif instr == "TriggIO":
                 trig[args[0]] = args[-1] == "1"
-            elif instr in ("MoveL", "MoveJ", "TriggL"):
+            elif instr in ("MoveL", "MoveJ", "TriggL", "TriggJ"):
                 (p, q, _conf, _eax) = value(args[0])
-                if instr == "TriggL":
+                if instr.startswith("Trigg"):
                     if args[2] not in trig:
                         raise ProgramError(f"TriggL with {args[2]} before its TriggIO")
                     switch = trig[args[2]]
                 wobj = [a for a in args if a.startswith("WObj:=")][0].removeprefix("WObj:=")
                 R = Rotation.from_quat([*q[1:], q[0]]).as_matrix()
-                out.add(p, R, int(wobj.removeprefix("wPart")), gun or (instr == "TriggL" and switch))
-                if instr == "TriggL":
+                out.add(p, R, int(wobj.removeprefix("wPart")), gun or (instr.startswith("Trigg") and switch))
+                if instr.startswith("Trigg"):
                     gun = switch
     walk("main")
     return out
@@ -559,9 +559,9 @@ def test_rapid_check_passes_the_export_and_rejects_a_missing_endproc_and_an_unde
     mods = _text(files["rapid"], ".mod")
     decoded = check_rapid(mods)
     assert len(decoded.positions_mm) > 10
-    name = next(k for k in mods if k.endswith("_1.mod"))
+    name = next(k for k in mods if k.endswith("_M1.mod"))
     broken = dict(mods, **{name: mods[name].replace("  ENDPROC\n", "", 1)})
-    with pytest.raises(ProgramError, match=r"_1\.mod: \d+:\d+ .*ENDMODULE"):
+    with pytest.raises(ProgramError, match=r"_M1\.mod: \d+:\d+ .*ENDMODULE"):
         check_rapid(broken)
     first = re.search(r"  LOCAL CONST robtarget (p\d+) :=[^\n]*\n", mods[name])
     undeclared = dict(mods, **{name: mods[name].replace(first.group(0), "", 1)})

@@ -10,6 +10,6 @@ MODULE Box_Part_1
   VAR speeddata vAir := [1000.0,500,5000,1000];
 
   PROC main()
-    Box_Part_1_1;
+    Box_Part_1_R1;
   ENDPROC
 ENDMODULE

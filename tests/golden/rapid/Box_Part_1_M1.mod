@@ -1,4 +1,4 @@
-MODULE Box_Part_1_1
+MODULE Box_Part_1_M1
   LOCAL CONST robtarget p0 := [[-1047.016,0.000,215.147],[0.38268343,0.00000000,0.92387953,0.00000000],[0,0,0,0],[0.000,9E+09,9E+09,9E+09,9E+09,9E+09]];
   LOCAL CONST robtarget p1 := [[-799.097,-34.070,285.334],[0.47252232,0.02420321,0.88088065,-0.01364328],[-1,-1,0,1],[0.000,9E+09,9E+09,9E+09,9E+09,9E+09]];
   LOCAL CONST robtarget p2 := [[-571.071,-80.903,268.972],[0.55690516,0.02722459,0.82981943,-0.02269740],[-1,-1,0,1],[0.000,9E+09,9E+09,9E+09,9E+09,9E+09]];
@@ -40,7 +40,7 @@ MODULE Box_Part_1_1
   LOCAL VAR triggdata gunOn;
   LOCAL VAR triggdata gunOff;
 
-  PROC Box_Part_1_1()
+  PROC Box_Part_1_R1()
     TriggIO gunOn,0\DOp:=doSpray,1;
     TriggIO gunOff,0\DOp:=doSpray,0;
     ! presentation 0: turntable at 0.0 deg (eax_a)
