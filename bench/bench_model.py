@@ -2,8 +2,7 @@
 (samples/s, with and without the neighbourhood cache), and parameter counts of the faithful and compact mask heads.
 
     python bench/bench_model.py [--threads 2] [--presets cpu,paper] [--repeats 10]
-    python bench/bench_model.py --quality DATA_DIR --epochs 80 --limit 80   # short trainings: fp32/bf16,
-                                                                          # compact/faithful, FPS cache
+    python bench/bench_model.py --curves RUN_DIR... [--plot curves.png]   # learning curves of `ocmg train` runs
 
 Prints medians. K/N: the paper table for `paper`/`pointwise` (cuboids); for `cpu`/`tiny` K=964, N=6, the fit to
 200 synthetic cuboids (at most 876 GT segments per part, x 1.1). Training batches have 550 GT segments per part.
@@ -24,7 +23,7 @@ from ocmg.learning.config import fit_to_data, make_preset
 from ocmg.learning.dataset import NeighbourhoodCache
 from ocmg.learning.losses import Batch, planner_loss
 from ocmg.learning.model import MaskPlannerNet, parameter_count
-from ocmg.learning.predict import Planner
+from ocmg.infer import Planner
 from ocmg.learning.train import make_optimizer
 
 FIT_K, FIT_N = 964, 6
@@ -117,51 +116,39 @@ def param_counts(preset: str) -> dict:
     return out
 
 
-def quick_schedule(cfg, epochs: int):
-    """A short schedule for comparisons: curriculum steps at 1/8 and 1/4, masks from 1/2, one LR halving at 3/4 (the
-    paper proportions leave too few steps at a useful learning rate for the masks in a short run)."""
-    schedule = replace(cfg.schedule, epochs=epochs, lr_milestones=(round(0.75 * epochs),), validate_every=epochs,
-                       checkpoint_every=epochs)
-    loss = replace(cfg.loss, curriculum_milestones=(round(epochs / 8), round(epochs / 4)),
-                   mask_from_epoch=round(epochs / 2))
-    return replace(cfg, schedule=schedule, loss=loss)
+def curves(run_dirs: list[Path], out_png: Path | None) -> None:
+    """Learning curves of finished or running `ocmg train` runs: validation PCD and path-count accuracy against
+    wall-clock minutes (the summed epoch times in log.jsonl, validation excluded), printed and plotted."""
+    import json
 
+    series = {}
+    for run in run_dirs:
+        records = [json.loads(line) for line in (run / "log.jsonl").read_text().splitlines() if line.strip()]
+        minutes = np.cumsum([r["seconds"] for r in records]) / 60
+        val = [(m, r["val_pcd"], r["val_nop_accuracy"], r["epoch"]) for m, r in zip(minutes, records) if "val_pcd" in r]
+        series[run.name] = val
+        print(f"{run.name}: {len(records)} epochs in {minutes[-1]:.1f} min ({60 * minutes[-1] / len(records):.0f} "
+              f"s/epoch)")
+        for m, p, acc, e in val:
+            print(f"  epoch {e + 1:4d}  {m:6.1f} min  val PCD {p:8.2f}  NoP acc {acc:.2f}")
+    if out_png is None:
+        return
+    import matplotlib
 
-def quality(data_dir: Path, epochs: int, limit: int | None, threads: int) -> None:
-    """Short cpu-preset trainings on one dataset, one setting changed at a time; prints validation PCD and
-    path-count accuracy of the last epoch, and seconds per epoch."""
-    from rich.console import Console
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
 
-    from ocmg.data.preprocess import dataset_scale_mm
-    from ocmg.learning.dataset import carve_validation, preprocess_refs, split_refs
-    from ocmg.learning.train import fit
-
-    base = quick_schedule(make_preset("cpu", "cuboids"), epochs)
-    scale = dataset_scale_mm([data_dir])
-    refs = split_refs([data_dir], "train")[:limit]
-    labels = [r.label for r in refs]
-    tr, va = carve_validation(labels, 0.2, 0)
-    by = dict(zip(labels, refs))
-    cache = Path("/tmp/ocmg-bench-cache")
-    train_s = preprocess_refs([by[x] for x in tr], base, scale, cache)
-    val_s = preprocess_refs([by[x] for x in va], base, scale, cache)
-    variants = {
-        "cpu preset (compact, fp32, 8 FPS variants)": base,
-        "bf16 autocast": replace(base, cpu_bf16=True),
-        "faithful mask head": replace(base, model=replace(base.model, head="faithful")),
-        "fresh FPS every step": replace(base, data=replace(base.data, fps_variants=0)),
-    }
-    print(f"quality: {len(train_s)} train / {len(val_s)} validation samples, {epochs} epochs, {threads} threads")
-    for name, cfg in variants.items():
-        run = Path("/tmp/ocmg-bench-runs") / name.split(" (")[0].replace(" ", "_")
-        records = []
-        t0 = time.perf_counter()
-        fit(cfg, train_s, val_s, scale, "bench", run, console=Console(quiet=True), progress=False,
-            on_epoch=records.append)
-        last = records[-1]
-        print(f"  {name:45s} val PCD {last['val_pcd']:8.2f}  NoP acc {last['val_nop_accuracy']:.2f}  "
-              f"train PCD-terms fs {last['train_forward_segment']:.4f}  "
-              f"{(time.perf_counter() - t0) / epochs:.2f} s/epoch", flush=True)
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for name, val in series.items():
+        ax.plot([v[0] for v in val], [v[1] for v in val], marker="o", ms=3, label=name)
+    ax.set_xlabel("training wall-clock (min; 1 thread, 2 shared CPU cores)")
+    ax.set_ylabel("validation PCD (lower is better)")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out_png, dpi=110)
+    print(f"plot: {out_png}")
 
 
 def main(argv=None) -> None:
@@ -170,14 +157,13 @@ def main(argv=None) -> None:
     ap.add_argument("--presets", default="cpu,paper,pointwise,tiny")
     ap.add_argument("--repeats", type=int, default=10)
     ap.add_argument("--paper-batch", type=int, default=8, help="training batch for paper/pointwise on CPU")
-    ap.add_argument("--quality", type=Path, default=None, help="category folder for the short quality trainings")
-    ap.add_argument("--epochs", type=int, default=80)
-    ap.add_argument("--limit", type=int, default=None, help="use only the first LIMIT train samples")
+    ap.add_argument("--curves", type=Path, nargs="+", default=None, help="run folders of `ocmg train` to compare")
+    ap.add_argument("--plot", type=Path, default=None, help="with --curves: write the plot (PNG) here")
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
-    if args.quality is not None:
-        quality(args.quality, args.epochs, args.limit, args.threads)
+    if args.curves is not None:
+        curves(args.curves, args.plot)
         return
     print(f"torch {torch.__version__}, {args.threads} threads, medians of {args.repeats}")
     for preset in args.presets.split(","):

@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 import torch
 
-from ocmg.learning.config import PRESETS, TrainConfig, category_key, fit_to_data, make_preset, with_epochs
+from ocmg.learning.config import (PRESETS, TrainConfig, category_key, fit_to_data, make_preset, with_epochs,
+                                  with_overrides)
 from ocmg.learning.dataset import NeighbourhoodCache, carve_validation
 from ocmg.learning.model import MaskPlannerNet, parameter_count
 from ocmg.learning.pointnet2 import _fps_torch, ball_query, farthest_point_sample, load_encoder_weights
-from ocmg.learning.predict import Planner
+from ocmg.infer import Planner
 from ocmg.normalization import Normalization
 
 
@@ -133,6 +134,21 @@ def test_presets_round_trip_through_json():
     assert short.loss.curriculum_milestones == (100, 200) and short.loss.mask_from_epoch == 320
     fitted = fit_to_data(make_preset("cpu"), max_segments=600, max_paths=6).model
     assert (fitted.n_segments, fitted.n_masks) == (660, 6)
+
+
+def test_settings_change_one_field_and_reject_what_does_not_fit():
+    base = make_preset("cpu", "cuboids")
+    cfg = with_overrides(base, ["data.n_points=1024", "schedule.lr_milestones=[60, 90]", "cpu_bf16=false",
+                                "schedule.lr=5e-4", "model.head=faithful", "schedule.lr=1"])
+    assert cfg.data.n_points == 1024 and cfg.schedule.lr_milestones == (60, 90) and cfg.cpu_bf16 is False
+    assert cfg.schedule.lr == 1.0 and cfg.model.head == "faithful"
+    assert replace(cfg, data=base.data, schedule=base.schedule, cpu_bf16=True, model=base.model) == base
+    assert TrainConfig.from_dict(json.loads(cfg.to_json())) == cfg
+    for bad, words in [("data.n_pointz=3", "no field 'n_pointz'"), ("data=3", "is a section"),
+                       ("data.n_points=many", "expected a int"), ("cpu_bf16", "section.field=value"),
+                       ("schedule.epochs.x=1", "not a section")]:
+        with pytest.raises(ValueError, match=words):
+            with_overrides(base, [bad])
 
 
 def test_validation_split_is_seeded_and_disjoint():

@@ -15,7 +15,7 @@ from ocmg.learning.cli import predict, train
 from ocmg.learning.config import fit_to_data, make_preset
 from ocmg.learning.model import MaskPlannerNet
 from ocmg.concatenate import assign_masks
-from ocmg.learning.predict import Planner, load_planner
+from ocmg.infer import Planner, load_planner
 from ocmg.learning.train import BEST, LAST, LOG_FILE, fit
 from ocmg.normalization import Normalization
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..normalization import Normalization
-from ..sample import sample_surface_mm
+from ..sample import mesh_cloud
 from ..write import write_atomic
 from .paintnet import Sample, check_sample_name, load_mesh, read_split, sample_files
 
@@ -155,9 +155,8 @@ def cache_file(sample: Sample, scale_mm: float, cache_dir: Path, n_points: int =
 
 def _compute(sample: Sample, scale_mm: float, n_points: int, seed: int, spacing_nu: float, lam: int,
              overlap: int) -> PreprocessedSample:
-    centroid = np.asarray(sample.mesh.vertices, float).mean(axis=0)
-    norm = Normalization(tuple(float(c) for c in centroid), float(scale_mm))
-    points_nu = norm.positions_to_nu(sample_surface_mm(sample.mesh, n_points, seed)).astype(np.float32)
+    cloud = mesh_cloud(sample.mesh, scale_mm, n_points, seed)  # the same cloud prediction samples
+    norm, points_nu = cloud.normalization, cloud.points_nu
     per_path = [downsample_poses(norm.poses_to_nu(p, a), spacing_nu) for p, a in sample.paths]
     poses = np.concatenate(per_path) if per_path else np.zeros((0, 6))
     ids = np.concatenate([np.full(len(p), i, dtype=int) for i, p in enumerate(per_path)]) if per_path \

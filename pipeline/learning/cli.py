@@ -2,7 +2,6 @@
 in the PaintNet trajectory format."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import click
@@ -10,12 +9,7 @@ import click
 from ..data.paintnet import check_sample_name, load_sample, read_split
 from ..exporters.paintnet_offline import trajectory_bytes
 from ..write import write_atomic
-from .config import PRESETS, TrainConfig, category_key, make_preset, with_epochs
-
-
-def _default_cache_dir() -> Path:
-    root = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(root) / "ocmg" / "preprocessed"
+from .config import PRESETS
 
 
 @click.command("train")
@@ -34,62 +28,32 @@ def _default_cache_dir() -> Path:
               help="Epoch count (new run: milestones scale with it; --resume: extends the run, milestones kept).")
 @click.option("--threads", type=click.IntRange(min=1), default=None, help="CPU threads for torch.")
 @click.option("--device", default=None, help="cpu or cuda (default: cuda when available).")
+@click.option("--set", "settings", multiple=True, metavar="SECTION.FIELD=VALUE",
+              help="Change one preset setting for a new run, e.g. --set data.n_points=1024 --set "
+                   "schedule.batch_size=8 (repeatable; JSON values; saved in config.json).")
 @click.option("--encoder-weights", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
               help="Pre-trained PointNet++ SSG encoder state dict (e.g. ModelNet40); from scratch otherwise.")
 @click.option("--cache-dir", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Preprocessing cache (default: ~/.cache/ocmg/preprocessed; never inside the dataset).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def train(data_dirs: tuple[Path, ...], category: str | None, preset: str | None, run_dir: Path, resume: bool,
-          epochs: int | None, threads: int | None, device: str | None, encoder_weights: Path | None,
-          cache_dir: Path | None, quiet: bool):
+          epochs: int | None, threads: int | None, device: str | None, settings: tuple[str, ...],
+          encoder_weights: Path | None, cache_dir: Path | None, quiet: bool):
     """Train a MaskPlanner network on the train split of the --data folders (validation carved from it)."""
     import torch
     from rich.console import Console
-    from rich.progress import Progress
 
-    from ..data.preprocess import dataset_scale_mm
-    from .dataset import carve_validation, dataset_fingerprint, preprocess_refs, split_refs
-    from .predict import read_checkpoint
-    from .train import LAST, fit
+    from .runs import train_folders
 
     if threads:
         torch.set_num_threads(threads)
     console = Console()
-    dirs = [Path(d) for d in data_dirs]
-    key = category or category_key([d.name for d in dirs])
     try:
-        if resume:
-            ckpt = read_checkpoint(run_dir / LAST)
-            config = TrainConfig.from_dict(ckpt["config"])
-            if preset is not None and config.preset != preset:
-                raise click.ClickException(f"{run_dir} was trained with preset {config.preset!r}, not {preset!r}")
-            scale_mm = float(ckpt["scale_mm"])
-        else:
-            if (run_dir / LAST).exists():
-                raise click.ClickException(f"{run_dir} already holds a run; use --resume or another --out")
-            config = make_preset(preset or "cpu", key)
-            if epochs:
-                config = with_epochs(config, epochs)
-            scale_mm = dataset_scale_mm(dirs)
-        refs = split_refs(dirs, "train")
-        if len(refs) < 2:
-            raise click.ClickException(f"{', '.join(map(str, dirs))}: the train split has {len(refs)} sample(s); "
-                                       f"at least 2 are needed")
-        labels = [r.label for r in refs]
-        train_labels, val_labels = carve_validation(labels, config.data.val_fraction, config.data.split_seed)
-        by_label = dict(zip(labels, refs))
-        cache = cache_dir or _default_cache_dir()
-        with Progress(console=console, transient=True, disable=quiet) as bar:
-            task = bar.add_task("preprocessing", total=len(refs))
-            train_samples = preprocess_refs([by_label[x] for x in train_labels], config, scale_mm, cache,
-                                            lambda r: bar.advance(task))
-            val_samples = preprocess_refs([by_label[x] for x in val_labels], config, scale_mm, cache,
-                                          lambda r: bar.advance(task))
-        fingerprint = dataset_fingerprint(dirs)
-        extra = {"data_dirs": [str(d.resolve()) for d in dirs], "train": train_labels, "validation": val_labels}
-        result = fit(config, train_samples, val_samples, scale_mm, fingerprint, run_dir, resume=resume,
-                     epochs=epochs if resume else None, encoder_weights=encoder_weights, device=device,
-                     console=console, progress=not quiet, extra=extra)
+        with console.status("preprocessing", spinner="dots") if not quiet else _nothing() as status:
+            result = train_folders(list(data_dirs), run_dir, preset=preset, category=category, settings=settings,
+                                   resume=resume, epochs=epochs, encoder_weights=encoder_weights, device=device,
+                                   cache_dir=cache_dir, console=console, progress=not quiet,
+                                   on_preprocessed=status.stop if status is not None else None)
     except (FileNotFoundError, ValueError) as err:
         raise click.ClickException(str(err)) from None
     final = result.final
@@ -102,9 +66,16 @@ def train(data_dirs: tuple[Path, ...], category: str | None, preset: str | None,
     console.print(f"per-epoch log: {run_dir / 'log.jsonl'}")
 
 
+def _nothing():
+    from contextlib import nullcontext
+
+    return nullcontext()
+
+
 @click.command("predict")
-@click.option("--model", "checkpoint", required=True, type=click.Path(exists=True, dir_okay=False, path_type=Path),
-              help="Checkpoint (best.pt or last.pt of a training run).")
+@click.option("--model", "checkpoint", default=None, metavar="CKPT|NAME",
+              help="Checkpoint (best.pt or last.pt of a training run) or a shipped model's name (`ocmg models`); "
+                   "default: the shipped default model.")
 @click.option("--data", "data_dir", required=True, type=click.Path(exists=True, file_okay=False, path_type=Path),
               help="Category folder in the PaintNet layout.")
 @click.option("--split", type=click.Choice(["train", "test"]), default="test", show_default=True)
@@ -115,7 +86,7 @@ def train(data_dirs: tuple[Path, ...], category: str | None, preset: str | None,
 @click.option("--concatenate", "chain", is_flag=True,
               help="Write the ordered paths after concatenation instead of the raw poses (what path AP, jerk and "
                    "concatenation failures judge; PCD as in the paper needs the raw poses).")
-def predict(checkpoint: Path, data_dir: Path, split: str, out_dir: Path, seed: int, threads: int | None,
+def predict(checkpoint: str | None, data_dir: Path, split: str, out_dir: Path, seed: int, threads: int | None,
             device: str | None, chain: bool):
     """Write OUT/<name>.txt for every sample of the split: all K*lam predicted poses (X;Y;Z mm, A;B;C degrees) with
     strokeId = the path mask each segment is assigned to, or with --concatenate the final ordered paths."""
@@ -123,18 +94,19 @@ def predict(checkpoint: Path, data_dir: Path, split: str, out_dir: Path, seed: i
     from rich.progress import Progress
 
     from ..concatenate import concatenate
-    from .predict import load_planner, predict_part, prediction_paths
+    from ..infer import load_planner, predict_mesh, prediction_paths
+    from ..models import resolve_model
 
     if threads:
         torch.set_num_threads(threads)
     try:
-        planner = load_planner(checkpoint, device)
+        planner = load_planner(resolve_model(checkpoint), device)
         names = read_split(data_dir, split)
         with Progress(transient=True) as bar:
             task = bar.add_task(f"predicting {split}", total=len(names))
             for name in names:
                 sample = load_sample(data_dir, name)
-                prediction = predict_part(planner, sample.mesh, seed)
+                prediction = predict_mesh(planner, sample.mesh, seed)
                 paths = concatenate(prediction).paths if chain else prediction_paths(prediction)
                 write_atomic(Path(out_dir) / f"{check_sample_name(name)}.txt", trajectory_bytes(paths))
                 bar.advance(task)

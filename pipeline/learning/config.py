@@ -256,3 +256,39 @@ def with_epochs(config: TrainConfig, epochs: int) -> TrainConfig:
     loss = replace(config.loss, curriculum_milestones=tuple(move(m) for m in config.loss.curriculum_milestones),
                    mask_from_epoch=move(config.loss.mask_from_epoch))
     return replace(config, schedule=schedule, loss=loss)
+
+
+def with_overrides(config: TrainConfig, settings: list[str] | tuple[str, ...]) -> TrainConfig:
+    """Apply "section.field=value" settings (e.g. "data.n_points=1024", "schedule.lr_milestones=[60,90]",
+    "cpu_bf16=false"); values are JSON (bare words are strings) and must match the field's current type."""
+    for setting in settings:
+        key, sep, raw = setting.partition("=")
+        if not sep:
+            raise ValueError(f"setting {setting!r}: expected section.field=value")
+        try:
+            value = json.loads(raw)
+        except json.JSONDecodeError:
+            value = raw
+        config = _override(config, key.strip().split("."), value, setting)
+    return config
+
+
+def _override(obj, path: list[str], value, setting: str):
+    names = {f.name for f in fields(obj)}
+    if path[0] not in names:
+        raise ValueError(f"setting {setting!r}: {type(obj).__name__} has no field {path[0]!r} "
+                         f"(fields: {', '.join(sorted(names))})")
+    current = getattr(obj, path[0])
+    if len(path) > 1:
+        if not is_dataclass(current):
+            raise ValueError(f"setting {setting!r}: {path[0]!r} is not a section")
+        return replace(obj, **{path[0]: _override(current, path[1:], value, setting)})
+    if is_dataclass(current):
+        raise ValueError(f"setting {setting!r}: {path[0]!r} is a section; name one of its fields")
+    if isinstance(current, tuple) and isinstance(value, list):
+        value = tuple(value)
+    elif isinstance(current, float) and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if type(value) is not type(current):
+        raise ValueError(f"setting {setting!r}: expected a {type(current).__name__}, got {value!r}")
+    return replace(obj, **{path[0]: value})

@@ -26,7 +26,7 @@ from .losses import curriculum_weights, mask_loss_active, nearest, planner_loss
 from .model import MaskPlannerNet, parameter_count
 from .pointnet2 import load_encoder_weights
 from ..concatenate import assign_masks
-from .predict import CHECKPOINT_FORMAT, autocast_for, checkpoint_device, read_checkpoint
+from ..infer import CHECKPOINT_FORMAT, autocast_for, checkpoint_device, read_checkpoint
 
 LOG_FILE = "log.jsonl"
 CONFIG_FILE = "config.json"
