@@ -8,8 +8,9 @@ import pytest
 from networkx.algorithms.tree.branchings import minimal_branching
 from scipy.spatial.distance import cdist
 
-from ocmg.concatenate import (ConcatConfig, assign_masks, concatenate, filter_redundant_segments, link_costs,
-                              minimal_branching_edges, prediction_from_segments)
+from ocmg.concatenate import (PRESETS, ConcatConfig, assign_masks, concatenate, filter_redundant_segments, link_costs,
+                              minimal_branching_edges, noise_sigma_nu, prediction_from_segments)
+from ocmg.concatenate.filters import filter_distances_nu
 from ocmg.infer import Prediction
 from ocmg.normalization import ORIENT_WEIGHT, PAPER_SCALE_MM, Normalization
 
@@ -300,17 +301,20 @@ def test_empty_prediction_gives_no_paths():
 
 def test_networkx_branching_option_gives_the_same_paths(box):
     _, segs, ids = box
-    fast = concatenate(prediction_from_segments(segs, ids, NORM), ConcatConfig(refinement="none"))
+    fast = concatenate(prediction_from_segments(segs, ids, NORM), ConcatConfig(refinement="none",
+                                                                               chaining="branching"))
     library = concatenate(prediction_from_segments(segs, ids, NORM),
-                          ConcatConfig(refinement="none", branching="networkx"))
+                          ConcatConfig(refinement="none", chaining="branching", branching="networkx"))
     np.testing.assert_array_equal(fast.paths.positions_mm, library.paths.positions_mm)
     np.testing.assert_array_equal(fast.paths.path_ids, library.paths.path_ids)
 
 
-@pytest.mark.parametrize("category,seed", [("cuboids", 0), ("cuboids", 1), ("shelves", 0), ("windows", 1)])
+@pytest.mark.parametrize("category,seed", [("cuboids", 0), ("cuboids", 1), ("shelves", 0), ("windows", 1),
+                                           ("windows", 3), ("windows", 4)])
 def test_synthetic_expert_samples_come_back_whole(category, seed):
-    """The generator's rasters turn sharply at every line end, where the branching cuts detours off; splicing puts
-    them back, so every ground-truth path comes back as one path (the official code loses those pieces)."""
+    """The generator's rasters turn sharply at every line end, and window frames are painted as concentric loops
+    0.05 n.u. apart that return to their start: every ground-truth path comes back as one path (the official code
+    loses pieces; the reference's fixed 0.1 filter removed one of two neighbouring loops on windows 3 and 4)."""
     from ocmg.data.preprocess import downsample_poses, make_segments
     from ocmg.data.synth.driver import GENERATORS
     from ocmg.normalization import PAPER_SCALE_MM
@@ -324,3 +328,104 @@ def test_synthetic_expert_samples_come_back_whole(category, seed):
     assert result.n_discarded == 0 and result.n_leftover_paths == 0
     official = concatenate(prediction_from_segments(segs, ids, norm), ConcatConfig.official())
     assert sum(m.n_used for m in official.report) <= sum(m.n_used for m in result.report)
+
+
+# ---------------------------------------------------------------- robustness building blocks (issue 9)
+
+def test_assignment_does_not_fork_on_one_wrong_link():
+    """0 -> 1 -> 2 -> 3 with a cheaper wrong link 0 -> 2: the branching gives node 2 its cheapest in-link and forks,
+    leaving 1 as its own chain; the one-to-one assignment keeps the whole path."""
+    from ocmg.concatenate.graph import assignment_chains, branching_chains
+    src, dst = np.array([0, 1, 2, 0]), np.array([1, 2, 3, 2])
+    cost = np.array([0.01, 0.01, 0.01, 0.005])
+    assert assignment_chains(4, src, dst, cost, 0.025, 0.2) == [[0, 1, 2, 3]]
+    assert len(branching_chains(4, src, dst, cost)) == 2
+
+
+def test_assignment_enters_a_loop_where_the_path_does():
+    """A path that runs loop A then loop B, each ending where it started: the assignment alone closes both loops;
+    they are opened and joined where A's last segment links to B's first."""
+    from ocmg.concatenate.graph import assignment_chains
+    n = 10  # A: 0..4, B: 5..9
+    src = np.array([0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 4])
+    dst = np.array([1, 2, 3, 4, 0, 6, 7, 8, 9, 5, 5])
+    cost = np.array([0, 0, 0, 0, 0.001, 0, 0, 0, 0, 0.001, 0.002])
+    assert assignment_chains(n, src, dst, cost, 0.025, 0.2) == [list(range(10))]
+
+
+def test_noise_estimate_and_filter_distance_follow_the_segments_spread(box):
+    _, segs, _ = box
+    rng = np.random.default_rng(4)
+    assert noise_sigma_nu(segs) < 1e-6
+    for sigma in (0.005, 0.02, 0.03):
+        assert noise_sigma_nu(segs + rng.normal(0, sigma, segs.shape)) == pytest.approx(sigma, rel=0.15)
+    default, official = ConcatConfig(), PRESETS["official"]
+    k = default.filter_noise_factor
+    assert filter_distances_nu(default, 0.0, 4) == (0.05, 0.05) and default.filter_distance_nu == 0.05
+    assert filter_distances_nu(default, 0.02, 4) == (pytest.approx(k * np.sqrt(48) * 0.02),
+                                                     pytest.approx(k * np.sqrt(12) * 0.02))
+    assert filter_distances_nu(default, 1.0, 4)[0] == default.filter_max_nu
+    assert filter_distances_nu(official, 0.02, 4) == (0.1, None)  # the reference's fixed distance
+
+
+def test_mean_pose_filter_keeps_neighbouring_passes_and_drops_copies():
+    """Two passes 0.05 n.u. apart at sigma 0.02 are about as far apart in 24-D as two noisy copies of one
+    segment; their mean poses tell them apart better (not perfectly: some real segments still go)."""
+    rng = np.random.default_rng(6)
+    line = np.zeros((40, 4, 6))
+    line[:, :, 0] = 0.15 * np.arange(40)[:, None] + 0.05 * np.arange(4)[None, :]
+    line[:, :, 5] = ORIENT_WEIGHT
+    side = line.copy()
+    side[:, :, 1] += 0.05
+    both = np.concatenate([line, side]) + rng.normal(0, 0.02, (80, 4, 6))
+    distance, mean_distance = filter_distances_nu(ConcatConfig(), 0.02, 4)
+    assert len(filter_redundant_segments(both, distance)) <= 45  # 24-D alone: half the real segments go
+    assert len(filter_redundant_segments(both, distance, mean_distance)) >= 55
+    copies = np.concatenate([line, line]) + rng.normal(0, 0.02, (80, 4, 6))
+    assert len(filter_redundant_segments(copies, distance, mean_distance)) <= 48
+    assert len(filter_redundant_segments(copies, 0.1)) >= 70  # the reference's fixed distance keeps the copies
+
+
+def test_noisy_copies_are_filtered_at_the_noise_following_distance(box):
+    """At sigma 0.02 two noisy copies of a segment are ~0.14 apart in 24-D: the reference's fixed 0.1 keeps most of
+    them (and they chain into extra paths); the default removes them and still gives the six paths."""
+    _, segs, ids = box
+    rng = np.random.default_rng(5)
+    doubled = np.concatenate([segs, segs]) + rng.normal(0, 0.02, (2 * len(segs),) + segs.shape[1:])
+    pred = prediction_from_segments(doubled, np.concatenate([ids, ids]), NORM)
+    result = concatenate(pred)
+    assert result.n_filtered >= 0.9 * len(segs) and result.paths.n_paths == 6
+    assert concatenate(pred, PRESETS["branching"]).n_filtered < 0.5 * len(segs)
+
+
+def test_mislabelled_segment_joins_its_neighbours_mask(box):
+    """Segments in the middle of paths given another path's mask: every neighbour disagrees with them, so they are
+    relabelled and every path comes back whole; without relabelling each breaks its path in two."""
+    _, segs, ids = box
+    wrong = ids.copy()
+    flip = [int(np.flatnonzero(ids == i)[len(np.flatnonzero(ids == i)) // 2]) for i in range(6)]
+    wrong[flip] = (ids[flip] + 1) % 6
+    pred = prediction_from_segments(segs, wrong, NORM)
+    result = concatenate(pred)
+    assert result.n_relabelled == 6 and result.paths.n_paths == 6 and result.n_discarded == 0
+    plain = concatenate(pred, ConcatConfig(relabel=False))
+    assert plain.paths.n_paths + plain.n_discarded > 6
+
+
+def test_relabel_by_neighbours_votes_and_leaves_agreeing_segments():
+    from ocmg.concatenate.filters import relabel_by_neighbours
+    # chain 0 -> 1 -> 2 -> 3 -> 4, segment 2 labelled 1, the others 0; segment 5 has no strong neighbour
+    src, dst = np.array([0, 1, 2, 3, 4]), np.array([1, 2, 3, 4, 5])
+    cost = np.array([0.001, 0.001, 0.001, 0.001, 0.5])
+    labels = np.array([0, 0, 1, 0, 0, 1])
+    probs = np.full((2, 6), 0.5)
+    assert relabel_by_neighbours(labels, probs, src, dst, cost, 0.025).tolist() == [0, 0, 0, 0, 0, 1]
+
+
+def test_presets_name_the_compared_algorithms():
+    assert set(PRESETS) == {"default", "branching", "official"}
+    assert PRESETS["default"] == ConcatConfig() and ConcatConfig.official() == PRESETS["official"]
+    assert PRESETS["official"].chaining == "branching" and PRESETS["official"].min_leftover_segments is None
+    assert PRESETS["branching"].cost == "paper" and PRESETS["branching"].filter_noise_factor is None
+    with pytest.raises(ValueError, match="chaining"):
+        ConcatConfig(chaining="greedy")

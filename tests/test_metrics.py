@@ -10,8 +10,8 @@ from scipy.spatial.distance import cdist
 from ocmg.data.paintnet import write_sample, write_splits
 from ocmg.exporters.paintnet_offline import trajectory_bytes
 from ocmg.data.paintnet import read_trajectory
-from ocmg.metrics import (concat_failures, dtw_path, fold_points, mean_squared_jerk, nop_metrics, path_ap, path_fscore,
-                          pcd, pcd_xyz)
+from ocmg.metrics import (concat_failures, dtw_path, fold_points, is_loop, mean_squared_jerk, nop_metrics, path_ap,
+                          path_fscore, pcd, pcd_xyz)
 from ocmg.paths import Paths
 
 
@@ -82,6 +82,28 @@ def test_path_ap_penalises_turned_orientation():
     turned = line(0.0)
     turned[:, 3:] = [0.25 * np.sin(np.radians(20)), 0, 0.25 * np.cos(np.radians(20))]  # 20 deg off, same positions
     assert path_ap([turned], [line(0.0)]).ap == 0.0
+
+
+def square(n_side=30, size=0.5) -> np.ndarray:
+    """(4 n_side + 1, 6) poses around a square in the xy plane, ending where it starts, approach +z."""
+    corners = np.array([[0, 0], [size, 0], [size, size], [0, size], [0, 0]], float)
+    xy = np.concatenate([np.linspace(a, b, n_side, endpoint=False) for a, b in zip(corners[:-1], corners[1:])]
+                        + [corners[-1:]])
+    p = np.zeros((len(xy), 6))
+    p[:, :2], p[:, 5] = xy, 0.25
+    return p
+
+
+def test_a_loop_chained_from_another_start_is_the_same_loop():
+    gt = square()
+    assert is_loop(gt) and not is_loop(gt[:-20])
+    from_corner = np.concatenate([gt[45:-1], gt[:46]])  # the same closed loop, started on the second side
+    assert path_ap([from_corner], [gt]).ap == pytest.approx(1.0)
+    assert path_ap([from_corner[::-1]], [gt]).ap == pytest.approx(1.0)
+    # an open U (three sides) started elsewhere is a different stroke: still judged in order
+    u = gt[:91]
+    shuffled = np.concatenate([u[45:], u[:45]])
+    assert path_ap([shuffled], [u]).ap < 0.5
 
 
 def test_jerk_is_zero_on_a_line_and_one_over_r4_on_a_circle():

@@ -21,7 +21,7 @@ from ..infer import Prediction
 from ..normalization import Normalization
 from ..paths import Paths
 from .config import PRESETS, ConcatConfig
-from .filters import filter_distance_nu, filter_redundant_segments, noise_sigma_nu, relabel_by_neighbours
+from .filters import filter_distances_nu, filter_redundant_segments, noise_sigma_nu, relabel_by_neighbours
 from .graph import chain_segments, link_costs, minimal_branching_edges
 from .refine import refine_chain
 
@@ -112,7 +112,7 @@ def concatenate(prediction: Prediction, config: ConcatConfig = ConcatConfig()) -
         new = relabel_by_neighbours(labels, probs, src, dst, cost, strong)
         n_relabelled = int((new != labels).sum())
         labels = new
-    distance = filter_distance_nu(config, sigma_nu, segments.shape[1])
+    distance, mean_distance = filter_distances_nu(config, sigma_nu, segments.shape[1])
     path_list, path_masks, report = [], [], []
     for label, mask_index in enumerate(mask_of_label):
         members = np.flatnonzero(labels == label)
@@ -121,7 +121,7 @@ def concatenate(prediction: Prediction, config: ConcatConfig = ConcatConfig()) -
         segs = segments[members]
         n_filtered = 0
         if config.filter_redundant:
-            keep = filter_redundant_segments(segs, distance)
+            keep = filter_redundant_segments(segs, distance, mean_distance)
             n_filtered = len(segs) - len(keep)
             segs = segs[keep]
         chains, discarded = chain_segments(segs, config, strong)

@@ -69,7 +69,7 @@ class ConcatConfig:
     link_noise_factor: float = 6.0
     filter_redundant: bool = True
     filter_distance_nu: float = 0.05
-    filter_noise_factor: float | None = 1.3
+    filter_noise_factor: float | None = 1.6
     filter_max_nu: float = 0.25
     knn: int = 20
     cost: str = "chord"

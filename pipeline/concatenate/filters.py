@@ -27,25 +27,39 @@ def noise_sigma_nu(segments: np.ndarray) -> float:
     return float(np.sqrt(np.median(per_segment) / chi2_median))
 
 
-def filter_distance_nu(config: ConcatConfig, sigma_nu: float, lam: int) -> float:
-    """The redundancy filter's 24-D distance: fixed, or following the noise (see ConcatConfig)."""
+def filter_distances_nu(config: ConcatConfig, sigma_nu: float, lam: int) -> tuple[float, float | None]:
+    """The redundancy filter's (24-D distance, mean-pose distance or None), fixed or following the noise (see
+    ConcatConfig.filter_noise_factor)."""
     if config.filter_noise_factor is None:
-        return config.filter_distance_nu
-    copies = np.sqrt(2 * lam * 6) * sigma_nu  # expected distance of two noisy copies of one segment
-    return float(min(max(config.filter_distance_nu, config.filter_noise_factor * copies), config.filter_max_nu))
+        return config.filter_distance_nu, None
+    k = config.filter_noise_factor
+    copies = np.sqrt(2 * lam * 6) * sigma_nu  # expected 24-D distance of two noisy copies of one segment
+    means = np.sqrt(3 * lam) * sigma_nu  # expected sqrt(lam) x distance of their mean poses
+    return (float(min(max(config.filter_distance_nu, k * copies), config.filter_max_nu)),
+            float(max(config.filter_distance_nu, k * means)))
 
 
-def filter_redundant_segments(segments: np.ndarray, distance_nu: float = 0.1) -> np.ndarray:
+def filter_redundant_segments(segments: np.ndarray, distance_nu: float = 0.1,
+                              mean_distance_nu: float | None = None) -> np.ndarray:
     """Indices (sorted) of the segments kept after greedy redundancy filtering (reference 5.2).
 
     segments (m, lam, 6). The reference repeatedly recomputes all pairwise 24-D L2 distances and drops the
     segment whose nearest other segment is closest, while that distance is within `distance_nu`. The closest
     such segment is always the lower-index member of the closest pair still alive, so sweeping the close pairs
     once in distance order and dropping that member when both are alive gives the same removals.
+
+    mean_distance_nu: pairs also need their mean poses within mean_distance_nu / sqrt(lam). Of the 24-D squared
+    distance of two noisy copies only the mean-pose part tells a copy from a neighbouring pass (the rest is noise
+    for both), so at sigma 0.02 this keeps passes 0.05 n.u. apart (a window frame's concentric loops) that the
+    24-D distance alone cannot tell from copies.
     """
-    m = len(segments)
+    m, lam = segments.shape[:2]
     flat = segments.reshape(m, -1)
     pairs = cKDTree(flat).query_pairs(distance_nu, output_type="ndarray") if m > 1 else np.zeros((0, 2), int)
+    if mean_distance_nu is not None and len(pairs):
+        means = segments.mean(axis=1)
+        near = np.sqrt(lam) * np.linalg.norm(means[pairs[:, 0]] - means[pairs[:, 1]], axis=1) <= mean_distance_nu
+        pairs = pairs[near]
     dist = np.linalg.norm(flat[pairs[:, 0]] - flat[pairs[:, 1]], axis=1)
     alive = [True] * m
     for i, j in pairs[np.lexsort((pairs[:, 1], pairs[:, 0], dist))].tolist():
