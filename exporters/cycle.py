@@ -127,10 +127,10 @@ def cycle_of(program) -> Cycle:
 # ---- arm configuration -------------------------------------------------------------------------------------------
 
 def arm_branch(robot, joints_deg: np.ndarray) -> np.ndarray:
-    """(m, 6) joints -> (m, 3) int [base_back, elbow_down, wrist_flip]: the OPW IK branch each posture is (ocmg.robot.opw
-    orders its 8 solutions as 4 * base_back + 2 * elbow_down + wrist_flip), read from the joints with the solver's
-    own conventions: the wrist centre behind axis 1 in the arm plane, the elbow angle phi = theta3 + psi3 below 0,
-    theta5 below 0."""
+    """(m, 6) joints -> (m, 3) int [base_back, elbow_down, wrist_flip]: the OPW IK branch each posture is
+    (ocmg.robot.opw orders its 8 solutions as 4 * base_back + 2 * elbow_down + wrist_flip), read from the joints with
+    the solver's own conventions: the wrist centre behind axis 1 in the arm plane, the elbow angle
+    phi = theta3 + psi3 below 0, theta5 below 0."""
     q = np.radians(np.atleast_2d(joints_deg))
     th = q * np.asarray(robot.sign_corrections, float) - np.asarray(robot.offsets_rad)
     k = np.hypot(robot.a2, robot.c3)

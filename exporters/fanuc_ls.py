@@ -7,8 +7,8 @@ the IK branch ('F/N U/D T/B, turn1, turn4, turn6'), W, P, R degrees (fixed X, Y,
 (turntable degrees) and E2 (linear track mm) where the cell has them. Painting and approach moves are
 `L P[i] <v>mm/sec CNT<n>`, air moves `J P[i] <pct>% CNT<n>`, stop points `FINE`; the gun switches path-synchronously
 with the TIME BEFORE option `TB .00sec,DO[n]=ON` / `OFF` on the move that reaches the first or last sample of a
-stroke. Above `max_lines` motion
-lines the job is split into programs `<NAME>_1`, `<NAME>_2`, ... that the main program `<NAME>` CALLs in order.
+stroke. Where a program would pass `max_lines` /MN lines, the job is split into programs `<NAME>_1`, `<NAME>_2`,
+... that the main program `<NAME>` CALLs in order.
 """
 from __future__ import annotations
 
@@ -84,7 +84,8 @@ def fanuc_ls(program, options) -> dict[str, bytes]:
                        clean(c.positions_mm, 3), clean(wpr, 4))
     extra = [""] * len(c)
     for col, n in enumerate(c.extax_names):
-        extra = [x + t for x, t in zip(extra, rows_text(f",\n\t{ext[n][0]} = %.3f {ext[n][1]}", clean(c.extax[:, col], 3)))]
+        axis = rows_text(f",\n\t{ext[n][0]} = %.3f {ext[n][1]}", clean(c.extax[:, col], 3))
+        extra = [x + t for x, t in zip(extra, axis)]
 
     def position(k: int, i: int) -> str:
         return (f"P[{k}]{{\n   GP1:\n\tUF : {int(c.presentation[i]) + 1}, UT : 1,\t\tCONFIG : {config[i]},\n"

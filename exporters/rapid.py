@@ -132,8 +132,8 @@ def rapid(program, options) -> dict[str, bytes]:
         files[f"{name}_M{k}.mod"] = ("\n".join(lines) + "\n").encode()
 
     tool = c.tool
-    lines = [f"MODULE {name}", f"  ! {comment_text(program.part_name)}: painting program written by ocmg ({len(c)} targets, "
-             f"{len(routine_names)} routine(s))",
+    lines = [f"MODULE {name}", f"  ! {comment_text(program.part_name)}: painting program written by ocmg "
+             f"({len(c)} targets, {len(routine_names)} routine(s))",
              f"  PERS tooldata tGun := [TRUE,{_pose(tool[:3, 3], tool[:3, :3])},"
              f"[{number(options['mass_kg'], 2)},[0,0,100],[1,0,0,0],0,0,0]];"]
     for p in range(pres_count):

@@ -5,8 +5,8 @@ variable, and moves through every target as `pose_trans(part_p, p[x, y, z, rx, r
 rotation vector in radians, in the part frame. Painting and approach moves are `movel` with the move's speed `v`
 (m/s), tool acceleration `a` and blend radius `r` (0 at stop points), air moves `movej` to the same kind of pose.
 The gun switches with `set_standard_digital_out(n, True|False)` after the move reaching the first or last sample
-of a stroke, which stops there (r=0: URScript has no path-synchronous output, and a blended move returns early). External axes do not exist in URScript: a turntable index
-or station change is a comment and the wait.
+of a stroke, which stops there (r=0: URScript has no path-synchronous output, and a blended move returns early).
+External axes do not exist in URScript: a turntable index or station change is a comment and the wait.
 """
 from __future__ import annotations
 
@@ -46,7 +46,8 @@ def urscript(program, options) -> dict[str, bytes]:
     out = cell.tool.spray_output if options["output"] is None else options["output"]
     m = cell.motion
     speed = {PAINT: m.paint_speed_mm_s / 1000.0, 1: m.approach_speed_mm_s / 1000.0}
-    lines = [f"def {name}():", f"  # {comment_text(program.part_name)}: painting program written by ocmg ({len(c)} targets)",
+    lines = [f"def {name}():",
+             f"  # {comment_text(program.part_name)}: painting program written by ocmg ({len(c)} targets)",
              f"  set_tcp({_pose(c.tool[:3, 3], c.tool[:3, :3])})"]
     for p, T in enumerate(c.part_to_base):
         lines.append(f"  part_{p} = {_pose(T[:3, 3], T[:3, :3])}")

@@ -1,9 +1,9 @@
 """The exporter plugin contract and its registry.
 
 An exporter is a pure function from a Program (everything planned for one part) to the files it produces:
-``export(program, options) -> {relative_file_name: bytes}``. It never touches the disk; ocmg writes the files, atomically,
-into the part's output folder. Exporters are found only through the installed entry-point group ``ocmg.exporters``;
-the built-in ones are registered there exactly like a third-party package's::
+``export(program, options) -> {relative_file_name: bytes}``. It never touches the disk; ocmg writes the files,
+atomically, into the part's output folder. Exporters are found only through the installed entry-point group
+``ocmg.exporters``; the built-in ones are registered there exactly like a third-party package's::
 
     # pyproject.toml of your package
     [project.entry-points."ocmg.exporters"]
