@@ -264,10 +264,14 @@ def _store(out_dir: Path, outcome: PartOutcome, files: dict[str, bytes], force: 
     return outcome
 
 
-def _remove_stale_staging(out_dir: Path, name: str) -> None:
-    """Staging folders that a killed run left behind (never a part folder: those are renamed into place whole)."""
-    for stale in out_dir.glob(f".{name}.*.partial"):
-        shutil.rmtree(stale, ignore_errors=True)
+def _remove_stale_staging(out_dir: Path, names: list[str]) -> None:
+    """What a killed run left behind: staging folders of parts and a temporary manifest (never a part folder: those
+    are renamed into place whole)."""
+    for name in names:
+        for stale in out_dir.glob(f".{name}.*.partial"):
+            shutil.rmtree(stale, ignore_errors=True)
+    for stale in out_dir.glob(".manifest.json.*.tmp"):
+        stale.unlink(missing_ok=True)
 
 
 def assign_names(files: list[Path]) -> list[str]:
@@ -331,10 +335,8 @@ def run_batch(files: list[Path], out_dir: Path, settings: RunSettings, jobs: int
         if on_part:
             on_part(outcome)
 
-    calls = []
-    for i, f, name, sha in todo:
-        _remove_stale_staging(out_dir, name)
-        calls.append((f, name, settings, sha))
+    _remove_stale_staging(out_dir, [name for _, _, name, _ in todo])
+    calls = [(f, name, settings, sha) for _, f, name, sha in todo]
     for k, result in run_calls(backend or Backend(jobs=jobs), compute_part, calls):
         i, f, name, sha = todo[k]
         if isinstance(result, Lost):

@@ -54,3 +54,17 @@ def test_backend_settings_are_checked():
         Backend("spark")
     with pytest.raises(BackendError, match="--backend ray --address"):
         Backend("local", address="auto")
+
+
+def test_backend_ray_without_ray_says_how_to_install_it(tmp_path):
+    import subprocess
+    import sys
+
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    hide_ray = "import sys; sys.modules['ray'] = None; from ocmg.cli import main; main()"
+    result = subprocess.run([sys.executable, "-c", hide_ray, "run", examples / "parts" / "cabinet.obj", "--paths",
+                             examples / "paths", "--out", tmp_path / "out", "--backend", "ray"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 1
+    assert "needs Ray, which is not installed: pip install 'ocmg[ray]'" in result.stderr
+    assert "Traceback" not in result.stderr and not (tmp_path / "out").exists()
