@@ -7,7 +7,8 @@ near-duplicates up to K segments (the network over-predicts), Gaussian noise on 
 Target: under 100 ms per part (paper: 100-500 ms on one CPU core). RDP target: milliseconds on 20k poses.
 Numbers depend on machine load: run it on an idle machine.
 
-Prints medians of wall-clock and process CPU time. Run: python bench/bench_postprocess.py [--repeats 7]
+Prints medians of wall-clock and process CPU time, per ConcatConfig preset (ocmg.concatenate.PRESETS).
+Run: python bench/bench_postprocess.py [--repeats 7]. Robustness to noise: bench/bench_concat_noise.py.
 """
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ import time
 
 import numpy as np
 
-from ocmg.concatenate import ConcatConfig, concatenate
+from ocmg.concatenate import PRESETS, concatenate
 from ocmg.data.preprocess import downsample_poses, make_segments
 from ocmg.data.synth.cuboids import generate_cuboids
 from ocmg.data.synth.shelves import generate_shelves
@@ -74,11 +75,10 @@ def main():
         mesh, paths = generate(np.random.default_rng(1))
         norm = Normalization(tuple(mesh.vertices.mean(axis=0)), PAPER_SCALE_MM[category])
         pred = noisy_prediction(paths, norm, k, n_masks, rng)
-        for cost in ("paper", "official"):
-            config = ConcatConfig(cost=cost)
+        for preset, config in PRESETS.items():
             result = concatenate(pred, config)
             wall, cpu = median_ms(lambda: concatenate(pred, config), args.repeats)
-            print(f"concatenate {name:13s} K={k} N={n_masks} cost={cost:8s}: {wall:6.1f} ms wall, {cpu:6.1f} ms CPU | "
+            print(f"concatenate {name:13s} K={k} N={n_masks} {preset:9s}: {wall:6.1f} ms wall, {cpu:6.1f} ms CPU | "
                   f"{paths.n_paths} GT paths -> {result.paths.n_paths} paths, {result.n_filtered} filtered, "
                   f"{result.n_leftover_paths} leftover paths, {result.n_discarded} discarded")
 

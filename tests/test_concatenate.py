@@ -146,17 +146,22 @@ def test_curved_path_keeps_unit_approach_vectors():
     assert np.median(distance_to_polyline(out_pos, pos)) < 3.0
 
 
-def test_noisy_duplicates_are_filtered_and_paths_survive(box):
+@pytest.mark.parametrize("sigma_original,sigma_copy,median_mm", [(0.004, 0.004, 10.0), (0.0, 0.01, 15.0)])
+def test_noisy_duplicates_are_filtered_and_paths_survive(box, sigma_original, sigma_copy, median_mm):
+    """Copies as noisy as the originals, and copies noisier than clean originals (the noise estimate, a median,
+    then sees little noise: the reference's 0.1 floor still removes them; the filter keeps one of each pair by the
+    reference's rule, here often the noisy copy, 9 mm per coordinate)."""
     paths, segs, ids = box
     rng = np.random.default_rng(0)
     extra = rng.integers(0, len(segs), len(segs))
-    noisy = np.concatenate([segs, segs[extra]]) + rng.normal(0, 0.004, (2 * len(segs),) + segs.shape[1:])
+    noisy = np.concatenate([segs + rng.normal(0, sigma_original, segs.shape) if sigma_original else segs,
+                            segs[extra] + rng.normal(0, sigma_copy, segs.shape)])
     pred = prediction_from_segments(noisy, np.concatenate([ids, ids[extra]]), NORM)
     result = concatenate(pred)
     assert result.paths.n_paths == 6
     assert result.n_filtered >= 0.8 * len(segs)
     for (pos, _), (gt_pos, _) in zip(result.paths, paths):
-        assert np.median(distance_to_polyline(pos, gt_pos)) < 10.0
+        assert np.median(distance_to_polyline(pos, gt_pos)) < median_mm
 
 
 # ---------------------------------------------------------------- leftovers and masks
@@ -361,7 +366,7 @@ def test_noise_estimate_and_filter_distance_follow_the_segments_spread(box):
         assert noise_sigma_nu(segs + rng.normal(0, sigma, segs.shape)) == pytest.approx(sigma, rel=0.15)
     default, official = ConcatConfig(), PRESETS["official"]
     k = default.filter_noise_factor
-    assert filter_distances_nu(default, 0.0, 4) == (0.05, 0.05) and default.filter_distance_nu == 0.05
+    assert filter_distances_nu(default, 0.0, 4) == (0.1, 0.05)
     assert filter_distances_nu(default, 0.02, 4) == (pytest.approx(k * np.sqrt(48) * 0.02),
                                                      pytest.approx(k * np.sqrt(12) * 0.02))
     assert filter_distances_nu(default, 1.0, 4)[0] == default.filter_max_nu

@@ -25,12 +25,14 @@ class ConcatConfig:
                            segments' estimated noise).
     filter_redundant:      greedily drop segments closer than the filter distance (24-D L2) to another segment
                            of the same mask (the network predicts overlapping copies).
-    filter_distance_nu:    that distance (the reference's 0.1), or its floor when filter_noise_factor is set
-                           (0.05: passes 0.05 n.u. apart, as a window frame's concentric loops, are 0.1 apart in
-                           24-D and must both stay).
+    filter_distance_nu:    that distance (the reference's 0.1), or its floor when filter_noise_factor is set.
     filter_noise_factor:   None: the fixed distance. Else the distance is at least this many times the expected
                            distance of two noisy copies of one segment, sqrt(2 lam 6) * sigma, sigma estimated
-                           from the segments' own straightness (noise_sigma_nu); capped at filter_max_nu.
+                           from the segments' own straightness (noise_sigma_nu), capped at filter_max_nu; and the
+                           pair's mean poses must also be within this many times their expected distance
+                           sqrt(3 lam) * sigma (times 1 / sqrt(lam)), at least filter_mean_floor_nu (0.05: passes
+                           0.05 n.u. apart, as a window frame's concentric loops, are 0.1 apart in 24-D and in
+                           sqrt(lam) x mean pose, and must both stay).
     knn:                   each segment end is linked to at most this many nearest segment starts.
     cost:                  the direction term of a link: "chord": each segment's mean step (its chord over
                            lam - 1 steps, which averages the noise of single steps); "paper": the end step of the
@@ -68,7 +70,8 @@ class ConcatConfig:
     relabel: bool = True
     link_noise_factor: float = 6.0
     filter_redundant: bool = True
-    filter_distance_nu: float = 0.05
+    filter_distance_nu: float = 0.1
+    filter_mean_floor_nu: float = 0.05
     filter_noise_factor: float | None = 1.6
     filter_max_nu: float = 0.25
     knn: int = 20
@@ -115,7 +118,7 @@ class ConcatConfig:
         return asdict(self)
 
 
-_REFERENCE = dict(relabel=False, filter_distance_nu=0.1, filter_noise_factor=None, knn=5, chaining="branching", denoise_factor=None)
+_REFERENCE = dict(relabel=False, filter_noise_factor=None, knn=5, chaining="branching", denoise_factor=None)
 PRESETS = {
     "default": ConcatConfig(),
     # the reference's graph (5.3) with the paper's cost equation, leftover chains spliced or kept (before issue 9)

@@ -36,7 +36,7 @@ def filter_distances_nu(config: ConcatConfig, sigma_nu: float, lam: int) -> tupl
     copies = np.sqrt(2 * lam * 6) * sigma_nu  # expected 24-D distance of two noisy copies of one segment
     means = np.sqrt(3 * lam) * sigma_nu  # expected sqrt(lam) x distance of their mean poses
     return (float(min(max(config.filter_distance_nu, k * copies), config.filter_max_nu)),
-            float(max(config.filter_distance_nu, k * means)))
+            float(max(config.filter_mean_floor_nu, k * means)))
 
 
 def filter_redundant_segments(segments: np.ndarray, distance_nu: float = 0.1,
