@@ -60,7 +60,7 @@ class MaskReport:
 @dataclass(frozen=True)
 class ConcatResult:
     """paths: ordered spray paths in mm with unit approach vectors.
-    report: one MaskReport per mask that won at least one segment, in mask order.
+    report: one MaskReport per mask that has at least one segment after relabelling, in mask order.
     path_masks: (n_paths,) int, Prediction mask index each path came from.
     n_relabelled: segments moved to their link neighbours' mask (ConcatConfig.relabel).
     noise_sigma_nu: the segments' estimated per-coordinate noise (filters.noise_sigma_nu).

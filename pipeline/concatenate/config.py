@@ -44,13 +44,15 @@ class ConcatConfig:
     chaining:              "assignment": one-to-one assignments of segment ends to segment starts (each segment
                            gets at most one successor and one predecessor, minimum total cost, scipy's
                            linear_sum_assignment), first over the strong links, then joining those chains over
-                           the others; cycles cut at their dearest link. "branching": the reference's minimum
-                           branching, a forest cut into chains longest first.
+                           the others; a cycle is opened where a link joins it to another chain or cycle, else
+                           cut at its dearest link. "branching": the reference's minimum branching, a forest cut
+                           into chains longest first.
     branching:             for chaining "branching": "fast", our vectorised Chu-Liu/Edmonds (same result as
                            networkx, ~1 ms); "networkx", its minimal_branching (pure Python, 80 ms to 40 s a mask).
     min_leftover_segments: chains besides a mask's longest one become their own path when they have at least
-                           this many segments, else they are discarded and counted. None: official behaviour,
-                           one path per mask, every other chain discarded.
+                           this many segments (with the assignment: held together by strong links), else they are
+                           discarded and counted. None: official behaviour, one path per mask, every other chain
+                           discarded.
     splice_leftovers:      put leftover chains back into a kept path where both joints are links of the graph.
     overlap_distance_nu:   a segment is cut after its first pose this close to the next segment's first pose.
     refinement:            "smooth": Akima resampling, 5x upsampling and Gaussian smoothing (reference 5.4);
