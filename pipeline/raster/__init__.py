@@ -27,8 +27,8 @@ class RasterConfig:
     margin:        passes run this many footprint radii (along the travel) past a region's edges (overspray).
     join_gap:      a pass sprays on across gaps in its region up to this many footprint diameters.
     smooth:        heights and spray directions are averaged over this many pitches around each pose.
-    min_region:    regions smaller than this fraction of the footprint area get no passes of their own (their
-                   neighbours' overspray or the repair step paints them).
+    min_region:    regions smaller than this fraction of the footprint area (or of 2 % of the exterior, for small
+                   parts) get no passes of their own (their neighbours' overspray or the repair step paints them).
     tilts_deg:     tilts from straight on tried, in order, for faces the gun cannot face squarely.
     behind:        free room needed behind the nozzle for the gun, in stand-offs.
     azimuths:      lean directions tried per tilt.
@@ -40,7 +40,7 @@ class RasterConfig:
     margin: float = 0.8
     join_gap: float = 1.0
     smooth: float = 0.5
-    min_region: float = 0.05
+    min_region: float = 0.25
     tilts_deg: tuple[float, ...] = (0.0, 25.0, 45.0, 65.0)
     azimuths: int = 8
     behind: float = 0.5
@@ -105,7 +105,8 @@ def plan_raster(surface: PaintSurface, gun: GunConfig, floor: bool, spacing_mm: 
     groups = find_regions(surface, sides)
     across, along = gun.radii_mm
     pitch = even_pitch_mm(gun, config.ripple)
-    min_area = config.min_region * np.pi * across * along
+    exterior_area = float(surface.areas_mm2[surface.exterior].sum())
+    min_area = min(config.min_region * np.pi * across * along, 0.02 * exterior_area)
     pieces, used = [], 0
     for g in groups:
         if surface.areas_mm2[sides.face[g]].sum() < min_area:
@@ -116,7 +117,6 @@ def plan_raster(surface: PaintSurface, gun: GunConfig, floor: bool, spacing_mm: 
     ordered = join(tour(pieces, gun.standoff_mm), config.join_turns * pitch,
                    config.max_turn_deg, spacing_mm)
     paths = Paths.from_list(ordered)
-    exterior_area = float(surface.areas_mm2[surface.exterior].sum())
     sprayable_area = float(surface.areas_mm2[np.unique(sides.face)].sum())
     info = {"planner": "raster", "raster": config.to_dict(), "pitch_mm": round(pitch, 1),
             "regions": len(groups), "regions_rastered": used, "n_paths": paths.n_paths,

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import networkx as nx
 import numpy as np
+from scipy.spatial import cKDTree
 
 Piece = tuple[np.ndarray, np.ndarray]  # positions (k, 3), approach (k, 3)
 
@@ -25,15 +26,41 @@ def _ends(pieces: list[Piece], standoff_mm: float) -> np.ndarray:
     return np.stack([np.stack([p[0] - standoff_mm * a[0], p[-1] - standoff_mm * a[-1]]) for p, a in pieces])
 
 
-def tour(pieces: list[Piece], standoff_mm: float) -> list[Piece]:
+def _nearest_neighbour(pieces: list[Piece], standoff_mm: float) -> list[Piece]:
+    """Pieces chained greedily: from the end of the last one to the nearest free end of any other (a k-d tree over
+    all ends), entered there; for more pieces than a complete graph can hold."""
+    ends = _ends(pieces, standoff_mm).reshape(-1, 3)  # row 2 i + e: end e of piece i
+    tree = cKDTree(ends)
+    free = np.ones(len(pieces), bool)
+    out, here, free[0] = [pieces[0]], ends[1], False
+    while free.any():
+        k = 8
+        while True:
+            _, idx = tree.query(here, k=min(k, len(ends)))
+            hit = [j for j in np.atleast_1d(idx) if free[j // 2]]
+            if hit or k >= len(ends):
+                break
+            k *= 4
+        j = hit[0] if hit else 2 * int(np.flatnonzero(free)[0])
+        i, e = divmod(int(j), 2)
+        free[i] = False
+        p, a = pieces[i]
+        out.append((p, a) if e == 0 else (p[::-1], a[::-1]))
+        here = ends[2 * i + 1 - e]
+    return out
+
+
+def tour(pieces: list[Piece], standoff_mm: float, max_graph: int = 150) -> list[Piece]:
     """Pieces in a short visiting order, each possibly reversed.
 
     Order: networkx greedy TSP over the complete graph of pieces weighted by the nearest nozzle distance between
-    their ends. Direction: for that order, a two-state dynamic programme picks each piece's direction so that the
-    air moves (end of one to start of the next) are shortest."""
+    their ends (beyond max_graph pieces: nearest-neighbour chaining). Direction: for that order, a two-state dynamic
+    programme picks each piece's direction so that the air moves (end of one to start of the next) are shortest."""
     n = len(pieces)
     if n <= 2:
         return list(pieces)
+    if n > max_graph:
+        return _nearest_neighbour(pieces, standoff_mm)
     ends = _ends(pieces, standoff_mm)
     # d[i, j, a, b]: from end a of piece i to end b of piece j
     d = np.linalg.norm(ends[:, None, :, None, :] - ends[None, :, None, :, :], axis=-1)

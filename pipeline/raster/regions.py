@@ -62,7 +62,7 @@ def nozzle_clear(surface: PaintSurface, points_mm: np.ndarray, approach: np.ndar
 
 
 def back_clearance(surface: PaintSurface, nozzles_mm: np.ndarray, approach: np.ndarray, standoff_mm: float,
-                   steps: tuple[float, ...] = (1.0, 2.5, 5.0)) -> np.ndarray:
+                   steps: tuple[float, ...] = (1.0, 3.0)) -> np.ndarray:
     """(n,) how many of the lengths steps x standoff behind each nozzle (against the approach) are free of the part:
     room for the gun body and the arm behind it."""
     free = np.zeros(len(nozzles_mm))
@@ -99,9 +99,11 @@ def sprayable_sides(surface: PaintSurface, standoff_mm: float, floor_z_mm: float
         for phi in phis:
             lean = math.cos(phi) * e1[todo] + math.sin(phi) * e2[todo]
             a = -(ct * normal[todo] + st * lean)
-            ok = nozzle_clear(surface, centre[todo], a, standoff_mm, floor_z_mm, behind_mm)
-            score = np.where(ok, back_clearance(surface, centre[todo] - standoff_mm * a, a, standoff_mm)
-                             + 0.1 * np.einsum("ij,ij->i", lean, outward[todo]), -np.inf)
+            ok = np.flatnonzero(nozzle_clear(surface, centre[todo], a, standoff_mm, floor_z_mm, behind_mm))
+            score = np.full(len(todo), -np.inf)
+            score[ok] = 0.1 * np.einsum("ij,ij->i", lean[ok], outward[todo[ok]])
+            if t > 0:  # several azimuths compete: the most room behind the nozzle first
+                score[ok] += back_clearance(surface, centre[todo[ok]] - standoff_mm * a[ok], a[ok], standoff_mm)
             better = score > best_score
             best_score[better], best[better] = score[better], a[better]
         found = np.isfinite(best_score)
