@@ -12,7 +12,8 @@ part mesh, the robot body (robot.body: gun, wrist, forearm, upper arm) is checke
 hit the part are dropped and the programme rerun. A second programme over the presentations then cuts each path into
 pieces: it leaves as few samples unreached as any presentation allows, then uses as few cuts as it can. Pieces
 overlap by overlap_mm at each cut so the paint blends. Only samples no presentation reaches are unreachable; each
-unreachable pose is listed with the reason (IK, joint limit, wrist singularity, or the robot link hitting the part).
+unreachable pose is listed with the reason (IK, joint limit, wrist singularity, the robot link hitting the part, or,
+for a part that stands on a turntable or fixture, a gun below the part's lowest point).
 
 TCP frame: z = spray direction (the Paths approach vector, nozzle -> surface); x is transported along each path
 with the least rotation from an initial "up" guess, then turned by the chosen roll.
@@ -42,6 +43,8 @@ MAX_STEP_DEG = 30.0    # a larger joint step between neighbouring dense samples 
 ROLL_RAMP_DEG = 5.0    # a roll change is spread over neighbouring samples at this much per sample
 MISS_COST = 1000.0     # presentation programme: an unreached sample costs this many cuts
 COLLISION = 9          # reason code: the robot body hits the part (robot.ik codes are 0..8)
+COLLISION_ROUNDS = 4   # body check -> drop hitting states -> rerun the programme, at most this often
+BELOW = 10             # reason code: the gun would be below the part's lowest point, inside its support
 
 
 @dataclass(frozen=True)
@@ -255,8 +258,11 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
     n_dense = len(d_pos)
     tcp_part = np.zeros((n_dense, 4, 4))
     tcp_part[:, :3, :3], tcp_part[:, :3, 3], tcp_part[:, 3, 3] = d_frames, d_pos, 1.0
-    placement, share = (choose_placement(cell, tcp_part, d_path, bounds) if cell.placement == "auto"
-                        else (None, 1.0))
+    # A part standing on a turntable or fixture: a gun below its lowest point would be inside the support.
+    nozzle_z = d_pos[:, 2] - cell.tool.standoff_mm * d_frames[:, 2, 2]
+    below = np.zeros(n_dense, bool) if cell.hanging else nozzle_z < bounds[0, 2] - 1.0
+    placement, share = (choose_placement(cell, tcp_part[~below], d_path[~below], bounds)
+                        if cell.placement == "auto" else (None, 1.0))
     part_to_base = cell.part_to_base(bounds, placement)
     n_pres = len(part_to_base)
 
@@ -273,6 +279,8 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
     cands = cands.reshape(n_pres, n_dense, n_states, 6)
     valid = valid.reshape(n_pres, n_dense, n_states)
     reasons = reasons.reshape(n_pres, n_dense).copy()
+    valid[:, below] = False
+    reasons[:, below] = BELOW
     by_path = [np.flatnonzero(d_path == path) for path in range(n_paths)]
 
     def solve(todo_paths):
@@ -285,8 +293,10 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
     hit_link = np.full((n_pres, n_dense), -1, np.int8)
     if mesh is not None and n_dense:
         to_part = _base_to_part(cell, part_to_base, track)                      # (Pp, D, 4, 4)
-        affected = _drop_colliding_states(cell, mesh, cands, valid, states, to_part, hit_link)
-        if affected.any():
+        for _ in range(COLLISION_ROUNDS):    # the rerun may pick states not checked yet: check again
+            affected = _drop_colliding_states(cell, mesh, cands, valid, states, to_part, hit_link)
+            if not affected.any():
+                break
             solve(np.unique(d_path[affected]))
     ok = valid.any(-1)                                                           # (Pp, D)
     reasons[(~ok) & (hit_link >= 0)] = COLLISION
@@ -318,7 +328,12 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
                 dense = idx[local[run]]
                 pieces.append(Piece(path, int(p), dense, q[run], track[p, dense].copy(),
                                     np.degrees(rolls[states[p, dense] // 8])))
-    pieces = [_smooth_piece(cell, pc, tcp_robot[pc.presentation, pc.dense]) for pc in pieces]
+    smoothed = [_smooth_piece(cell, pc, tcp_robot[pc.presentation, pc.dense]) for pc in pieces]
+    if mesh is not None:     # the search postures were checked against the part; keep them where smoothing hits it
+        f2n = cell.flange_to_nozzle()
+        smoothed = [pc if not body_hits(cell.robot, f2n, mesh, pc.joints_deg, to_part[pc.presentation, pc.dense]).any()
+                    else raw for pc, raw in zip(smoothed, pieces)]
+    pieces = smoothed
 
     # Per-sample results from each sample's own presentation (overlaps at cuts belong to both pieces).
     joints = np.full((n_dense, 6), np.nan)
@@ -337,7 +352,8 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
         for i in idx[d_is_pose[idx] & ~ok_dense[idx]]:
             p = assigned[i]
             why = (f"the robot's {LINKS[hit_link[p, i]]} hits the part" if reasons[p, i] == COLLISION
-                   else reason_text(int(reasons[p, i]), cell.reach.wrist_singularity_deg))
+                   else "the gun would be below the part, inside the turntable or fixture it stands on"
+                   if reasons[p, i] == BELOW else reason_text(int(reasons[p, i]), cell.reach.wrist_singularity_deg))
             unreachable.append((path, int(d_src[i] - pose0), why))
     d_rot = d_frames @ rot_z(np.radians(roll_deg))
     at = np.flatnonzero(d_is_pose)

@@ -113,3 +113,44 @@ def test_the_cell_paints_what_the_poses_paint(measured, name):
     assert not any("skipped" in p for p in s["problems"]), s["problems"]
     for run in s["unreachable"]:
         assert run["reason"], run
+
+
+TRACK_CELL = """\
+# The built-in IRB 52 on a 5 m linear track along the base y axis; the part turns once (two sides).
+robot = "abb_irb52_7_145"
+[part]
+placement = "auto"
+height_range_mm = [0.0, 600.0]
+[track]
+axis_xy = [0.0, 1.0]
+min_mm = -2500.0
+max_mm = 2500.0
+[presentation]
+kind = "turntable"
+angles_deg = [0.0, 180.0]
+"""
+
+
+def test_a_4500_mm_part_is_reached_everywhere_from_a_linear_track(tmp_path):
+    """A 4.5 m long box (800 wide, 1 m tall): far beyond one robot's reach, every pose reached from the track; the
+    program's track position moves along the part and is in waypoints.csv right after the presentation."""
+    parts, paths = tmp_path / "parts", tmp_path / "paths"
+    parts.mkdir(), paths.mkdir()
+    mesh = box_mesh((4500, 800, 1000))
+    mesh.export(parts / "long_box.stl")
+    (paths / "long_box.txt").write_bytes(trajectory_bytes(raster_paths(mesh)))
+    (tmp_path / "track.toml").write_text(TRACK_CELL)
+    res = ocmg("run", parts, "--paths", paths, "--out", tmp_path / "out", "--units", "mm", "--no-simulate",
+               "--cell", tmp_path / "track.toml")
+    assert res.returncode == 0, res.stdout + res.stderr
+    s = json.loads((tmp_path / "out" / "long_box" / "summary.json").read_text())
+    assert s["unreachable_poses"] == 0 and s["reachable"], s["unreachable"]
+    assert not any("skipped" in p for p in s["problems"]), s["problems"]
+    # No painting sample has the robot in the part. (Known limit: on this part two air moves between the end faces
+    # find no route clear of it and are reported as such in the problems.)
+    assert not any(p.startswith("path") and "hits the part" in p for p in s["problems"]), s["problems"]
+    header = (tmp_path / "out" / "long_box" / "waypoints.csv").read_text().splitlines()[0].split(",")
+    assert header[header.index("presentation") + 1] == "track_mm"
+    table = np.loadtxt(tmp_path / "out" / "long_box" / "waypoints.csv", delimiter=",", skiprows=1)
+    track = table[:, header.index("track_mm")]
+    assert track.min() < -1500 and track.max() > 1500 and (np.abs(track) <= 2500 + 1e-6).all()

@@ -80,11 +80,12 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
 
     for pc in pieces:
         p, t0, t1 = pc.presentation, float(pc.track_mm[0]), float(pc.track_mm[-1])
-        run_in = run_line(cell, pc.joints_deg[0], pc.joints_deg[1], m.run_in_mm)[::-1]
-        run_out = run_line(cell, pc.joints_deg[-1], pc.joints_deg[-2], m.run_in_mm)
+        run_in = _clear_part(clear, run_line(cell, pc.joints_deg[0], pc.joints_deg[1], m.run_in_mm), p, t0)[::-1]
+        run_out = _clear_part(clear, run_line(cell, pc.joints_deg[-1], pc.joints_deg[-2], m.run_in_mm), p, t1)
         stroke = np.concatenate([run_in[:-1], pc.joints_deg, run_out[1:]])
         stroke_track = np.concatenate([np.full(len(run_in) - 1, t0), pc.track_mm, np.full(len(run_out) - 1, t1)])
-        approach = off_line(cell, stroke[0], m.approach_mm, pc.path, "approach", problems)[::-1]
+        approach = _clear_part(clear, off_line(cell, stroke[0], m.approach_mm, pc.path, "approach", problems), p,
+                               t0)[::-1]
         if p != pres:
             if not at_home:
                 moves += air_to(home, track, pres, f"air move home before presentation {p}")
@@ -96,7 +97,7 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
         first = len(run_in) - 1
         moves.append(_Move("paint", stroke, stroke_track, pc.path, p, m.paint_speed_mm_s,
                            paint=(first, first + len(pc.joints_deg) - 1)))
-        retract = off_line(cell, stroke[-1], m.retract_mm, pc.path, "retract", problems)
+        retract = _clear_part(clear, off_line(cell, stroke[-1], m.retract_mm, pc.path, "retract", problems), p, t1)
         if len(retract) > 1:
             moves.append(_Move("retract", retract, np.full(len(retract), t1), -1, p, m.approach_speed_mm_s))
         q, track, at_home = retract[-1], t1, False
@@ -105,6 +106,15 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
     if not moves:
         moves.append(_Move("wait", home[None], np.zeros(1), -1, first_pres, 0.0, 0.0))
     return _sample(cell, rch, moves, clear, problems)
+
+
+def _clear_part(clear: Clearance, joints_deg: np.ndarray, presentation: int, track_mm: float) -> np.ndarray:
+    """The line (m, 6) from its first posture up to the sample before the robot body would touch the part (the
+    run-in, run-out, approach or retract is shortened there; the air move that follows is routed around)."""
+    if clear.mesh is None or len(joints_deg) < 2:
+        return joints_deg
+    hits = clear.link_hits(joints_deg[1:], presentation, track_mm).any(1)
+    return joints_deg[:1 + (int(np.argmax(hits)) if hits.any() else len(hits))]
 
 
 def _sample(cell: CellConfig, rch: Reach, moves: list[_Move], clear: Clearance, problems: list) -> Trajectory:
@@ -130,8 +140,15 @@ def _sample(cell: CellConfig, rch: Reach, moves: list[_Move], clear: Clearance, 
             fine = np.linspace(0.0, duration, 20 * n + 1)
             u_fine = np.maximum.accumulate(fn(fine)[4])
             on, off = np.interp([u_at[mv.paint[0]], u_at[mv.paint[1]]], u_fine, fine)
-            ts = np.unique(np.r_[ts, on, off])
-            # keep steps <= dt: a switch time only splits a step
+            # a switch time only splits a step (steps stay <= dt); one within 1 ms of a sample moves onto it
+            for switch in (on, off):
+                near = int(np.argmin(np.abs(ts - switch)))
+                if abs(ts[near] - switch) < 1e-3:
+                    if 0 < near < len(ts) - 1:
+                        ts[near] = switch
+                else:
+                    ts = np.sort(np.r_[ts, switch])
+            on, off = ts[int(np.argmin(np.abs(ts - on)))], ts[int(np.argmin(np.abs(ts - off)))]
             spray = (ts >= on - 1e-9) & (ts <= off + 1e-9)
         q, track, xyz, speed, _ = fn(ts)
         chunks.append(dict(t=t0 + ts, q=q, track=track, xyz=xyz, speed=speed, spray=spray,

@@ -162,6 +162,22 @@ def _lift(cell: CellConfig, clear: Clearance, q: np.ndarray, presentation: int, 
     return line(cell, q, T, _translate_z(T, -t)) if t > 0 else q[None]
 
 
+def _rise(cell: CellConfig, clear: Clearance, q: np.ndarray, presentation: int, track: float) -> np.ndarray:
+    """Cartesian line straight up (cell z) from posture q until the nozzle is above the part's grown bounding box,
+    orientation kept (or as far as the robot gets). Returns the line's joints (m, 6)."""
+    T = cell.tcp_poses(q)[0]
+    to_base = np.linalg.inv(clear.to_part(presentation, track)[0])
+    corners = np.array([[x, y, z] for x in (clear.lo[0], clear.hi[0]) for y in (clear.lo[1], clear.hi[1])
+                        for z in (clear.lo[2], clear.hi[2])])
+    top = float((corners @ to_base[:3, :3].T + to_base[:3, 3])[:, 2].max())
+    nozzle_z = float(cell.nozzle_positions(q)[0, 2])
+    if nozzle_z >= top:
+        return q[None]
+    T1 = T.copy()
+    T1[2, 3] += top - nozzle_z
+    return line(cell, q, T, T1)
+
+
 def _via(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, presentation: int, track: float):
     """A posture halfway between qa and qb with the nozzle pushed out onto the part's grown bounding box, or None."""
     Ta, Tb = cell.tcp_poses(qa)[0], cell.tcp_poses(qb)[0]
@@ -207,16 +223,55 @@ def air(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, pres
     legs_a = [(up_a, np.full(len(up_a), ta))]
     if tb != ta:                                            # slide along the track lifted, then work at tb
         legs_a.append(joint_move(cell, up_a[-1], up_a[-1], ta, tb))
-    for middle in (lambda: _around(cell, clear, up_a[-1], up_b[0], presentation, tb),
-                   lambda: _via_home(cell, clear, up_a[-1], up_b[0], home, presentation, tb)):
+    rise_a = _rise(cell, clear, up_a[-1], presentation, tb)
+    rise_b = _rise(cell, clear, up_b[0], presentation, tb)[::-1]
+    for before, middle, after in (
+            ([], lambda: _around(cell, clear, up_a[-1], up_b[0], presentation, tb), []),
+            ([], lambda: _via_home(cell, clear, up_a[-1], up_b[0], home, presentation, tb), []),
+            ([rise_a], lambda: _around(cell, clear, rise_a[-1], rise_b[0], presentation, tb), [rise_b]),
+            ([rise_a], lambda: _via_home(cell, clear, rise_a[-1], rise_b[0], home, presentation, tb), [rise_b]),
+            ([], lambda: _staged(cell, clear, up_a[-1], up_b[0], presentation, tb), []),
+            ([], lambda: _join(_staged(cell, clear, up_a[-1], home, presentation, tb),
+                               lambda: _staged(cell, clear, home, up_b[0], presentation, tb)), [])):
         legs = middle()
         if legs is not None:
-            legs = legs_a + [(leg, np.full(len(leg), tb)) for leg in legs] + [(up_b, np.full(len(up_b), tb))]
+            legs = legs_a + [(leg, np.full(len(leg), tb)) for leg in before + legs + after] + \
+                [(up_b, np.full(len(up_b), tb))]
             legs = [leg for leg in legs if len(leg[0]) > 1]
             if not any(clear.move_hits(q, presentation, t) for q, t in legs):
                 return legs
     problems.append(f"{what}: no air route clear of the part was found; the robot crosses the part")
     return [direct]
+
+
+# Joint groups moved one after the other by _staged: the base (J1), the arm (J2, J3), the wrist (J4-J6).
+_GROUPS = (np.r_[0], np.r_[1, 2], np.r_[3, 4, 5])
+
+
+def _staged(cell, clear, qa, qb, presentation, track) -> list[np.ndarray] | None:
+    """qa -> qb in two or three joint moves, the joint groups (_GROUPS) turned one after another in each order
+    (e.g. the wrist first, then the arm, then the base), until one is clear of the part; None if none is."""
+    from itertools import permutations
+
+    for order in permutations(range(len(_GROUPS))):
+        legs, q = [], qa
+        for g in order:
+            nxt = q.copy()
+            nxt[_GROUPS[g]] = qb[_GROUPS[g]]
+            if np.abs(nxt - q).max() > 1e-9:
+                legs.append(joint_move(cell, q, nxt)[0])
+            q = nxt
+        if legs and not any(clear.move_hits(leg, presentation, track) for leg in legs):
+            return legs
+    return None
+
+
+def _join(first, second):
+    """Two route halves (second computed only when the first exists), or None."""
+    if first is None:
+        return None
+    rest = second()
+    return None if rest is None else first + rest
 
 
 def _via_home(cell, clear, qa, qb, home, presentation, track) -> list[np.ndarray] | None:

@@ -14,7 +14,7 @@ from .ik import candidates
 
 SAMPLES = 400          # path samples scored per candidate placement
 SEARCH_ROLLS = 6       # gun rolls tried in the search (reach itself uses reach.roll_samples)
-BASE_CLEARANCE_MM = 350.0   # the part's footprint keeps this far from the robot base axis
+BASE_CLEARANCE_MM = 350.0   # the part's nearest point keeps at least this far from the robot base axis
 DISTANCE_STEP_MM = 100.0
 DISTANCE_STEPS = 10
 HEIGHT_STEPS = 5
@@ -53,35 +53,47 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
         return cell.default_placement(bounds_mm), 1.0
     pick = np.unique(np.linspace(0, len(tcp_part) - 1, min(SAMPLES, len(tcp_part))).astype(int))
     tcp, grp = tcp_part[pick], np.asarray(groups)[pick]
-    lo, hi = np.asarray(bounds_mm, float)
-    ext = hi - lo
     default = cell.default_placement(bounds_mm)
     pres = cell.presentation
-    if pres.kind == "turntable" and pres.axis_xy_mm is not None:
-        distances = [default.distance_mm]
-    else:
-        d0 = 0.5 * float(np.hypot(ext[0], ext[1])) + BASE_CLEARANCE_MM
-        distances = list(d0 + DISTANCE_STEP_MM * np.arange(DISTANCE_STEPS))
+    fixed_axis = pres.kind == "turntable" and pres.axis_xy_mm is not None
     h_lo, h_hi = cell.height_range_mm
     heights = list(np.unique(np.linspace(h_lo, h_hi, HEIGHT_STEPS)))
     period = 360.0 / len(pres.angles_deg) if pres.kind == "turntable" else 360.0
     yaws = list(np.arange(0.0, period - 1e-9, YAW_STEP_DEG))
+    gaps = [0.0] if fixed_axis else list(BASE_CLEARANCE_MM + DISTANCE_STEP_MM * np.arange(DISTANCE_STEPS))
 
-    def best(cands: list[Placement]):
-        share = reachable_share(cell, tcp, grp, bounds_mm, cands)
-        k = int(np.argmax(share))
+    def at(gap: float, height: float, yaw: float) -> Placement:
+        """The centre distance that leaves `gap` between the robot base axis and the part's nearest point, over
+        every turntable angle (the part's corners turned by yaw + angle)."""
+        if fixed_axis:
+            return Placement(default.distance_mm, height, yaw)
+        lo, hi = np.asarray(bounds_mm, float)
+        corners = np.array([[x, y] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]) - (lo[:2] + hi[:2]) / 2
+        angles = pres.angles_deg if pres.kind == "turntable" else (0.0,)
+        a = np.radians(yaw + np.asarray(angles, float))[:, None]
+        reach_back = (np.cos(a) * corners[:, 0] - np.sin(a) * corners[:, 1]).max()   # corner nearest the robot
+        return Placement(float(gap + reach_back), float(height), float(yaw))
+
+    def best(cands: list[tuple[float, float, float]]):
+        placed = [at(*c) for c in cands]
+        share = reachable_share(cell, tcp, grp, bounds_mm, placed)
+        # among the best, the one nearest the default placement (the arm's comfortable middle)
+        tied = np.flatnonzero(share >= share.max() - 1e-9)
+        k = min(tied, key=lambda i: abs(placed[i].distance_mm - default.distance_mm)
+                + abs(placed[i].height_mm - default.height_mm) + abs(placed[i].yaw_deg))
         return cands[k], float(share[k])
 
-    pl, score = best([default] + [Placement(d, h, 0.0) for d in distances for h in heights])
+    grid = [(g, h, 0.0) for g in gaps for h in heights]
+    (g, h, y), score = best(grid)
     if len(yaws) > 1:
-        turned, s = best([Placement(pl.distance_mm, pl.height_mm, y) for y in yaws])
-        if s > score:
-            pl, score = turned, s
+        (g2, h2, y2), s2 = best([(g, h, yaw) for yaw in yaws])
+        if s2 > score:
+            (g, h, y), score = (g2, h2, y2), s2
     dh = (h_hi - h_lo) / max(HEIGHT_STEPS - 1, 1) / 2
-    fine = [Placement(pl.distance_mm + a, float(np.clip(pl.height_mm + b, h_lo, h_hi)), pl.yaw_deg)
-            for a in ((-DISTANCE_STEP_MM / 2, 0.0, DISTANCE_STEP_MM / 2) if len(distances) > 1 else (0.0,))
+    fine = [(g + a, float(np.clip(h + b, h_lo, h_hi)), y)
+            for a in ((-DISTANCE_STEP_MM / 2, 0.0, DISTANCE_STEP_MM / 2) if len(gaps) > 1 else (0.0,))
             for b in (-dh, 0.0, dh)]
-    cand, s = best(fine)
-    if s > score:
-        pl, score = cand, s
-    return pl, score
+    (g2, h2, y2), s2 = best(fine)
+    if s2 > score:
+        (g, h, y), score = (g2, h2, y2), s2
+    return at(g, h, y), score

@@ -13,6 +13,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import trimesh
 
+from ...simulate import GunConfig
+
 _AXES = np.eye(3)
 _AXES.setflags(write=False)
 X, Y, Z = _AXES  # read-only unit vectors
@@ -28,7 +30,7 @@ class RasterConfig:
     at an angle are sprayed with the approach tilted by tilt_deg from their normal.
     """
 
-    standoff_mm: float = 120.0
+    standoff_mm: float = GunConfig.standoff_mm  # the gun's own default: one value (ocmg.simulate.GunConfig)
     footprint_radius_mm: float = 70.0
     pitch_mm: float = 85.0
     margin_mm: float = 50.0

@@ -1,0 +1,69 @@
+"""The robot body against the part: a path that drives the arm through the part is caught, and a program has no
+collision at any sample (air moves included)."""
+from dataclasses import replace
+
+import numpy as np
+import trimesh
+
+from ocmg.paths import Paths
+from ocmg.reach import reach
+from ocmg.retime import retime
+from ocmg.robot.body import LINKS, body_hits, link_segments
+from ocmg.robot.cell import PresentationConfig, default_cell
+
+FIXED = PresentationConfig(kind="fixed")
+
+
+def stroke(a, b, approach, step_mm=10.0):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    n = int(np.ceil(np.linalg.norm(b - a) / step_mm)) + 1
+    return np.linspace(a, b, n), np.tile(np.asarray(approach, float), (n, 1))
+
+
+def test_link_segments_follow_the_kinematics():
+    cell = default_cell()
+    q = np.array([[10.0, -20.0, 15.0, 30.0, 40.0, -50.0], list(cell.home_deg)])
+    seg = link_segments(cell.robot, q, cell.flange_to_nozzle())
+    rob = cell.robot
+    np.testing.assert_allclose(np.linalg.norm(seg[:, 3, 0] - seg[:, 3, 1], axis=1), rob.c2, atol=1e-9)   # upper arm
+    np.testing.assert_allclose(np.linalg.norm(seg[:, 2, 0] - seg[:, 2, 1], axis=1), np.hypot(rob.a2, rob.c3),
+                               atol=1e-9)
+    np.testing.assert_allclose(seg[:, 0, 0], cell.nozzle_positions(q), atol=1e-9)
+
+
+def test_a_path_that_drives_the_forearm_through_a_wall_is_caught():
+    """A 1.6 m tall wall stands between the robot and the poses, which face the wall's far side from beyond it: the
+    IK reaches them only with the forearm through the wall. Without the mesh the same poses are reachable."""
+    wall = trimesh.creation.box((40.0, 1200.0, 1600.0), trimesh.transformations.translation_matrix((0, 0, 800.0)))
+    cell = replace(default_cell(), presentation=FIXED, placement="fixed", part_position_mm=(800.0, 0.0, -486.5))
+    far_side = stroke([20.0, -150.0, 950.0], [20.0, 150.0, 950.0], [-1.0, 0.0, 0.0])
+    paths = Paths.from_list([far_side])
+    blind = reach(paths, cell, wall.bounds)
+    assert blind.reachable.all()                              # not vacuous: the poses themselves are in reach
+    to_part = np.linalg.inv(blind.part_to_base[0])
+    hits = body_hits(cell.robot, cell.flange_to_nozzle(), wall, blind.joints_deg, to_part)
+    assert hits.any(0)[LINKS.index("forearm")]                # the chosen postures put the forearm through the wall
+
+    seen = reach(paths, cell, wall.bounds, wall)
+    assert not seen.reachable.any()
+    assert len(seen.unreachable) == len(paths.path_ids)
+    assert all("hits the part" in why for _, _, why in seen.unreachable)
+    assert any("forearm" in why or "upper arm" in why or "wrist" in why for _, _, why in seen.unreachable)
+    traj = retime(paths, seen, cell, wall)
+    assert not traj.spray.any() and any("skipped" in p for p in traj.problems)
+
+
+def test_a_program_has_no_collision_at_any_sample():
+    """Painting two opposite sides of a box: the straight air move between them would sweep the gun through the
+    box; the program routes around it and no sample has any link in the part."""
+    box = trimesh.creation.box((300.0, 300.0, 300.0))
+    cell = replace(default_cell(), presentation=FIXED, placement="fixed", part_position_mm=(1000.0, 0.0, 800.0))
+    left = stroke([-100, -150, 0], [100, -150, 0], [0, 1, 0])
+    right = stroke([-100, 150, 0], [100, 150, 0], [0, -1, 0])
+    paths = Paths.from_list([left, right])
+    r = reach(paths, cell, box.bounds, box)
+    traj = retime(paths, r, cell, box)
+    assert traj.spray.sum() > 20
+    to_part = np.linalg.inv(r.part_to_base[traj.presentation])
+    assert not body_hits(cell.robot, cell.flange_to_nozzle(), box, traj.joints_deg, to_part).any()
+    assert not any("hits the part" in p or "crosses" in p for p in traj.problems), traj.problems
