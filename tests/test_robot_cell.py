@@ -78,6 +78,12 @@ def test_default_cell_file_equals_builtin_default():
     ("[motion]\nhome_deg = [0, 0, 0, 0, 200, 0]\n", "motion.home_deg"),
     ("[presentation]\nkind = \"stations\"\nangles_deg = [0, 90]\n", "presentation.angles_deg"),
     ("colour = \"red\"\n", "colour"),
+    ("[tool]\nstandoff_mm = 200\n", "tool.standoff_mm"),
+    ("[tool.gun]\nradius_mm = -1\n", "tool.gun"),
+    ("[tool.gun]\nnozzle = 1\n", "tool.gun.nozzle"),
+    ("[track]\naxis_xy = [0, 0]\n", "track.axis_xy"),
+    ("[part]\nheight_range_mm = [500, 100]\n", "part.height_range_mm"),
+    ("[robot_base]\nheight_mm = -3\n", "robot_base.height_mm"),
 ])
 def test_cell_errors_name_file_and_key(tmp_path, text, key):
     f = tmp_path / "mycell.toml"
@@ -137,3 +143,57 @@ def test_cell_config_is_json_able():
     d = default_cell().to_dict()
     assert json.loads(json.dumps(d))["robot"]["name"] == "abb_irb52_7_145"
     assert isinstance(default_cell(), CellConfig)
+
+
+def test_gun_pedestal_and_track_from_the_cell_file(tmp_path):
+    """One gun: the stand-off of [tool.gun] is the TCP offset reach and motion use and the simulator's gun; the
+    pedestal lifts the robot above the floor; the track moves the TCP along its axis."""
+    from ocmg.simulate import SimConfig
+
+    f = tmp_path / "booth.toml"
+    f.write_text('[tool.gun]\nstandoff_mm = 200.0\nradius_mm = 90.0\nprofile = "gaussian"\n'
+                 '[robot_base]\nheight_mm = 500.0\n'
+                 '[part]\nheight_range_mm = [100.0, 300.0]\nhanging = true\n'
+                 '[track]\naxis_xy = [0.0, 2.0]\nmin_mm = -1000.0\nmax_mm = 1500.0\n')
+    cell = load_cell(f)
+    assert cell.tool.standoff_mm == 200.0
+    tip = np.linalg.inv(cell.flange_to_nozzle()) @ cell.flange_to_tcp()
+    np.testing.assert_allclose(tip[:3, 3], [0.0, 0.0, 200.0], atol=1e-9)
+    sim = cell.sim_config(SimConfig())
+    assert sim.gun == cell.tool.gun and sim.gun.radius_mm == 90.0 and sim.gun.profile == "gaussian"
+    assert sim.floor is False and default_cell().sim_config(SimConfig()).floor is True
+    assert cell.floor_z_mm == -500.0
+    np.testing.assert_allclose(cell.track.axis, [0.0, 1.0, 0.0])
+    q = np.array([list(cell.home_deg)])
+    np.testing.assert_allclose(cell.tcp_poses(q, [700.0])[0, :3, 3] - cell.tcp_poses(q)[0, :3, 3], [0, 700.0, 0])
+    bounds = np.array([[-200.0, -200.0, 50.0], [200.0, 200.0, 450.0]])
+    T = cell.part_to_base(bounds)[0]
+    lowest = (T @ [0.0, 0.0, 50.0, 1.0])[2]
+    assert cell.floor_z_mm + 100.0 <= lowest <= cell.floor_z_mm + 300.0     # on a fixture within its range
+
+
+def test_auto_placement_reaches_what_the_default_placement_misses():
+    """A 1000 x 1400 x 600 box's top on the built-in turntable: the default placement (centre at shoulder height)
+    leaves part of it out of reach; the searched placement reaches all of it, and a fixed placement is kept."""
+    from dataclasses import replace
+
+    from ocmg.reach import reference_frames
+    from ocmg.paths import Paths
+    from ocmg.robot.placement import choose_placement, reachable_share
+
+    cell = default_cell()
+    x = np.arange(-450.0, 451.0, 20.0)
+    passes = [np.stack([x, np.full_like(x, y), np.full_like(x, 600.0)], 1) for y in np.arange(-650.0, 651.0, 100.0)]
+    top = np.concatenate(passes)
+    paths = Paths.from_list([(top, np.tile([0.0, 0.0, -1.0], (len(top), 1)))])
+    tcp = np.tile(np.eye(4), (len(top), 1, 1))
+    tcp[:, :3, :3], tcp[:, :3, 3] = reference_frames(paths), top
+    bounds = np.array([[-500.0, -700.0, 0.0], [500.0, 700.0, 600.0]])
+    groups = np.zeros(len(top), int)
+    before = reachable_share(cell, tcp, groups, bounds, [cell.default_placement(bounds)], rolls=12)[0]
+    placement, share = choose_placement(cell, tcp, groups, bounds)
+    after = reachable_share(cell, tcp, groups, bounds, [placement], rolls=12)[0]
+    assert before < 0.9 and after == 1.0 and share == 1.0
+    assert cell.height_range_mm[0] <= placement.height_mm <= cell.height_range_mm[1]
+    fixed = replace(cell, placement="fixed", part_position_mm=(1500.0, 0.0, 100.0))
+    np.testing.assert_allclose(fixed.part_to_base(bounds, placement)[0, :3, 3], [1500.0, 0.0, 100.0])

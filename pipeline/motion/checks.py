@@ -13,7 +13,8 @@ ACCEL_TOLERANCE = 1.05     # verify(): allowed joint acceleration overshoot (fin
 
 def verify(traj: Trajectory, cell: CellConfig) -> list[str]:
     """Check a trajectory against the cell: painting TCP speed within 1% of the cap (reported speed and finite
-    differences), joints within limits, joint velocities (1%) and accelerations (5%, finite differences),
+    differences), joints (and the track) within limits, joint and track velocities (1%) and accelerations (5%,
+    finite differences),
     time steps, and spray only on painting samples. Returns one line per problem; empty when all hold."""
     out = []
     t, q = traj.time_s, traj.joints_deg
@@ -45,6 +46,14 @@ def verify(traj: Trajectory, cell: CellConfig) -> list[str]:
         over = np.abs(vel).max(0) / vmax
         for j in np.flatnonzero(over > JOINT_TOLERANCE):
             out.append(f"J{j + 1} velocity reaches {over[j] * vmax[j]:.1f} deg/s, limit {vmax[j]:g}")
+    if cell.track is not None and len(t) > 1:
+        tr = cell.track
+        if traj.track_mm.min() < tr.min_mm - 1e-6 or traj.track_mm.max() > tr.max_mm + 1e-6:
+            out.append(f"track spans {traj.track_mm.min():.1f}..{traj.track_mm.max():.1f} mm, outside "
+                       f"{tr.min_mm:g}..{tr.max_mm:g}")
+        speed = np.abs(np.diff(traj.track_mm) / dt).max()
+        if speed > JOINT_TOLERANCE * tr.velocity_mm_s:
+            out.append(f"track speed reaches {speed:.1f} mm/s, limit {tr.velocity_mm_s:g}")
     if len(t) > 2:
         mid = (dt[1:] + dt[:-1]) / 2
         accel = np.diff(vel, axis=0) / mid[:, None]

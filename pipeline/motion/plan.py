@@ -137,7 +137,7 @@ def _sample(cell: CellConfig, rch: Reach, moves: list[_Move], clear: Clearance, 
         spray = np.zeros(len(ts), bool)
         if mv.paint is not None and duration > 0:
             # times where the TCP arc length passes the piece's first and last sample: sampled exactly
-            fine = np.linspace(0.0, duration, 20 * n + 1)
+            fine = np.linspace(0.0, duration, 4 * n + 1)
             u_fine = np.maximum.accumulate(fn(fine)[4])
             on, off = np.interp([u_at[mv.paint[0]], u_at[mv.paint[1]]], u_fine, fine)
             # a switch time only splits a step (steps stay <= dt); one within 1 ms of a sample moves onto it

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, replace
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -134,6 +135,16 @@ class PresentationConfig:
         return {"turntable": len(self.angles_deg), "stations": len(self.stations), "fixed": 1}[self.kind]
 
 
+@lru_cache(maxsize=32)
+def _tool_frames(tool: ToolConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Flange -> nozzle and flange -> TCP of a tool, computed once (every IK and FK call asks for them)."""
+    nozzle = pose_matrix(tool.mount_position_mm, tool.mount_rotation_deg)
+    tcp = nozzle @ pose_matrix((0.0, 0.0, tool.standoff_mm), (0.0, 0.0, 0.0))
+    nozzle.setflags(write=False)
+    tcp.setflags(write=False)
+    return nozzle, tcp
+
+
 @dataclass(frozen=True)
 class Placement:
     """Where the part stands at presentation 0: its bounding-box centre at distance_mm from the robot base axis along
@@ -182,13 +193,12 @@ class CellConfig:
         return replace(sim, gun=self.tool.gun, floor=not self.hanging)
 
     def flange_to_nozzle(self) -> np.ndarray:
-        """(4, 4) nozzle frame in the flange frame."""
-        return pose_matrix(self.tool.mount_position_mm, self.tool.mount_rotation_deg)
+        """(4, 4) nozzle frame in the flange frame (read-only)."""
+        return _tool_frames(self.tool)[0]
 
     def flange_to_tcp(self) -> np.ndarray:
-        """(4, 4) TCP (deposition point, z = spray direction) in the flange frame."""
-        T = self.flange_to_nozzle()
-        return T @ pose_matrix((0.0, 0.0, self.tool.standoff_mm), (0.0, 0.0, 0.0))
+        """(4, 4) TCP (deposition point, z = spray direction) in the flange frame (read-only)."""
+        return _tool_frames(self.tool)[1]
 
     def tcp_poses(self, joints_deg: np.ndarray, track_mm=None) -> np.ndarray:
         """(n, 6) joints [and (n,) track positions] -> (n, 4, 4) TCP poses in the cell frame (the base frame at

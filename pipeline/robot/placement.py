@@ -12,12 +12,12 @@ import numpy as np
 from .cell import CellConfig, Placement
 from .ik import candidates
 
-SAMPLES = 400          # path samples scored per candidate placement
-SEARCH_ROLLS = 6       # gun rolls tried in the search (reach itself uses reach.roll_samples)
+SAMPLES = 240          # path samples scored per candidate placement
+SEARCH_ROLLS = 4       # gun rolls tried in the search (reach itself uses reach.roll_samples)
 BASE_CLEARANCE_MM = 350.0   # the part's nearest point keeps at least this far from the robot base axis
-DISTANCE_STEP_MM = 100.0
-DISTANCE_STEPS = 10
-HEIGHT_STEPS = 5
+DISTANCE_STEP_MM = 125.0
+DISTANCE_STEPS = 7
+HEIGHT_STEPS = 4
 YAW_STEP_DEG = 15.0
 
 
