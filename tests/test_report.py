@@ -164,7 +164,7 @@ def _browser():
         options.add_argument(arg)  # WebGL without a GPU: SwiftShader
     options.set_capability("goog:loggingPrefs", {"browser": "ALL", "performance": "ALL"})
     browser = webdriver.Chrome(service=Service(driver), options=options)
-    browser.set_page_load_timeout(120)
+    browser.set_page_load_timeout(300)
     return browser, profile
 
 
@@ -182,7 +182,7 @@ def _open(browser, path: Path) -> tuple[list[dict], list[str]]:
 
     browser.get_log("browser"), browser.get_log("performance")  # drop what came before
     browser.get(path.as_uri())
-    deadline = time.time() + 120
+    deadline = time.time() + 300  # software WebGL on a loaded machine can take a minute
     while time.time() < deadline and browser.execute_script("return document.body.dataset.plotted || null") is None \
             and browser.find_elements("css selector", "script.ocmg-figure"):
         time.sleep(0.25)

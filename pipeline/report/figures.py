@@ -56,12 +56,26 @@ def view_3d(data: ReportData, target_um: float | None) -> go.Figure:
         fig.add_trace(go.Scatter3d(x=u[:, 0], y=u[:, 1], z=u[:, 2], mode="markers", text=text, hoverinfo="text",
                                    name=f"unreachable poses ({len(u)})",
                                    marker=dict(size=5, color="red", symbol="x")))
-    fig.update_layout(template=TEMPLATE, height=720, margin=dict(l=0, r=0, t=10, b=0),
-                      scene=dict(aspectmode="data", xaxis_title="x mm", yaxis_title="y mm", zaxis_title="z mm"),
+    fig.update_layout(template=TEMPLATE, height=720, margin=dict(l=0, r=0, t=10, b=0), scene=_part_box(part_points),
                       legend=dict(groupclick="toggleitem", itemsizing="constant", x=0.0, y=1.0,
                                   bgcolor="rgba(255,255,255,0.7)"),
                       uirevision="keep")
     return fig
+
+
+def _part_box(points: np.ndarray, margin: float = 0.12) -> dict:
+    """Scene axes framing the part (grown by margin x its diagonal), true to scale: air moves that swing far out
+    would otherwise shrink the part to a speck; they are clipped until the user zooms out."""
+    titles = dict(xaxis_title="x mm", yaxis_title="y mm", zaxis_title="z mm")
+    if not len(points):
+        return dict(aspectmode="data", **titles)
+    lo, hi = points.min(axis=0).astype(float), points.max(axis=0).astype(float)
+    grow = margin * float(np.linalg.norm(hi - lo)) + 1.0
+    lo, hi = lo - grow, hi + grow
+    ratio = (hi - lo) / (hi - lo).max()
+    return dict(aspectmode="manual", aspectratio=dict(x=ratio[0], y=ratio[1], z=ratio[2]),
+                xaxis=dict(range=[lo[0], hi[0]], title="x mm"), yaxis=dict(range=[lo[1], hi[1]], title="y mm"),
+                zaxis=dict(range=[lo[2], hi[2]], title="z mm"))
 
 
 def _uncovered_name(target_um):
@@ -137,12 +151,17 @@ def _add_moves(fig: go.Figure, data: ReportData) -> None:
     off = ~data.spray
     if not off.any():
         return
-    p = data.positions_mm.astype(float).copy()
-    # keep the neighbours of the off samples so the dashes meet the paths, cut at presentation changes
+    # the off samples and their neighbours (so the dashes meet the paths), in runs cut at presentation changes
     keep = off | np.r_[off[1:], False] | np.r_[False, off[:-1]]
-    p[~keep] = np.nan
-    change = np.flatnonzero(np.diff(data.presentation) != 0) + 1
-    p = np.insert(p, change, np.nan, axis=0).astype(np.float32)
+    cut = np.r_[True, ~keep[:-1] | (np.diff(data.presentation) != 0)]
+    run_id = np.cumsum(cut)[keep]
+    index = np.flatnonzero(keep)
+    step = max(1, -(-len(index) // MAX_PLOT_SAMPLES))  # air moves are smooth: every step-th sample and each end
+    pieces = []
+    for r in np.unique(run_id):
+        i = index[run_id == r]
+        pieces += [data.positions_mm[np.unique(np.r_[i[::step], i[-1]])], np.full((1, 3), np.nan)]
+    p = np.concatenate(pieces).astype(np.float32)
     fig.add_trace(go.Scatter3d(x=p[:, 0], y=p[:, 1], z=p[:, 2], mode="lines", name="spray-off moves",
                                connectgaps=False, line=dict(color="#555555", width=2, dash="dash"),
                                hoverinfo="skip"))

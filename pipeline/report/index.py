@@ -157,8 +157,7 @@ def write_index(out_dir: Path) -> Path:
                 _cell(f"{s.get('cycle_time_s', 0):.1f}", s.get("cycle_time_s", 0), "num"),
                 _cell("yes" if s.get("reachable") else f"no ({s.get('unreachable_poses', 0)} poses)",
                       s.get("unreachable_poses", 0), "num"),
-                _cell(esc(f"{len(problems)}: {problems[0]}" + (" …" if len(problems) > 1 else "")) if problems
-                      else "0"),
+                _cell(esc(f"{len(problems)}; the first: {problems[0]}") if problems else "0", len(problems)),
             ]
         rows.append("<tr>" + "".join(cells) + "</tr>")
     head = "".join(f'<th class="{c}">{t}</th>' for t, c in (

@@ -7,6 +7,8 @@ from . import figures as figs
 from .data import ReportData
 from .html import esc, figure_block, page
 
+MAX_PROBLEMS_SHOWN = 200  # a part can have thousands (one per split stroke); the summary keeps them all
+
 
 def _figure(label: str, value: str, note: str = "", cls: str = "") -> str:
     """One key figure. label and value are ours; note may hold escaped user text."""
@@ -95,8 +97,10 @@ def part_report(summary: dict, data: ReportData) -> str:
     name = esc(summary.get("part", "?"))
     cf = summary.get("coverage_figures") or {}
     problems = summary.get("problems", [])
-    problem_list = ("<ul class='problems'>" + "".join(f"<li>{esc(p)}</li>" for p in problems) + "</ul>"
-                    if problems else "<p class='good'>None.</p>")
+    more = (f"<li>… and {len(problems) - MAX_PROBLEMS_SHOWN} more, all in summary.json</li>"
+            if len(problems) > MAX_PROBLEMS_SHOWN else "")
+    problem_list = ("<ul class='problems'>" + "".join(f"<li>{esc(p)}</li>" for p in problems[:MAX_PROBLEMS_SHOWN])
+                    + more + "</ul>" if problems else "<p class='good'>None.</p>")
     plots = []
     if data.simulated and len(data.histogram_area_mm2):
         plots.append(("Film thickness", figure_block(figs.thickness_histogram(data, cf), "plot-thickness")))
