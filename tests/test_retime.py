@@ -37,9 +37,9 @@ def test_one_metre_stroke_takes_about_four_seconds_at_the_cap(one_metre):
     cell, box, paths, r, traj = one_metre
     paint = traj.spray
     duration = traj.time_s[paint][-1] - traj.time_s[paint][0]
-    assert 4.0 < duration < 4.4                       # 1000 mm / 250 mm/s, plus speeding up and slowing down
+    assert 3.99 < duration < 4.05                     # 1000 mm / 250 mm/s: the run-in and run-out take the ramps
     assert traj.speed_mm_s[paint].max() <= 1.01 * 250.0
-    assert (traj.speed_mm_s[paint] > 0.99 * 250.0).mean() > 0.85
+    assert traj.speed_mm_s[paint].min() > 0.97 * 250.0  # the gun is on only at painting speed
     # the gun is on exactly from the first to the last pose of the stroke
     np.testing.assert_allclose(traj.positions_mm[paint][[0, -1]], paths.positions_mm[[0, -1]], atol=1e-6)
     assert (traj.path_id[paint] == 0).all() and (traj.path_id[~paint] == -1).all()
