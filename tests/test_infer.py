@@ -13,7 +13,7 @@ from click.testing import CliRunner
 from ocmg.infer import CHECKPOINT_FORMAT, load_planner, read_checkpoint
 from ocmg.learning.config import fit_to_data, make_preset
 from ocmg.learning.model import MaskPlannerNet
-from ocmg.models import installed_models, pack_model, resolve_model
+from ocmg.models import DEFAULT_MODEL, installed_models, pack_model, resolve_model
 
 
 def training_checkpoint(path, seed=0):
@@ -50,12 +50,13 @@ def test_model_values_resolve_to_files_or_shipped_names(tmp_path):
     folder = tmp_path / "models"
     with pytest.raises(FileNotFoundError, match=r"no default model is installed \(shipped models: none\)"):
         resolve_model(None, folder)
-    pack_model(training_checkpoint(tmp_path / "best.pt"), folder / "joint.pt")
-    assert resolve_model(None, folder) == folder / "joint.pt"
-    assert resolve_model("joint", folder) == folder / "joint.pt"
+    shipped = folder / f"{DEFAULT_MODEL}.pt"
+    pack_model(training_checkpoint(tmp_path / "best.pt"), shipped)
+    assert resolve_model(None, folder) == shipped
+    assert resolve_model(DEFAULT_MODEL, folder) == shipped
     assert resolve_model(tmp_path / "best.pt", folder) == tmp_path / "best.pt"
-    with pytest.raises(FileNotFoundError, match=r"cuboidz: no such checkpoint file or shipped model \(shipped "
-                                                r"models: joint\)"):
+    with pytest.raises(FileNotFoundError, match=rf"cuboidz: no such checkpoint file or shipped model \(shipped "
+                                                rf"models: {DEFAULT_MODEL}\)"):
         resolve_model("cuboidz", folder)
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError, match="junk.pt: not a readable checkpoint"):

@@ -1,6 +1,7 @@
 """Planner models shipped inside the package: `<name>.pt` (float16 weights, loadable with weights_only) and its model
-card `<name>.md` beside it. `DEFAULT_MODEL` names the model `ocmg run` and `ocmg predict` use without --model: a joint
-model trained on all four categories, because a part's category is not known in advance."""
+card `<name>.md` beside it. `DEFAULT_MODEL` names the model `ocmg run` and `ocmg predict` use without --model. A
+part's category is not known in advance; the rule is "the one shipped model" (trained on cuboids only, see its card:
+a joint model or a per-category choice needs more training time than these machines gave)."""
 from __future__ import annotations
 
 import io
@@ -13,7 +14,7 @@ from ..infer import read_checkpoint
 from ..write import write_atomic
 
 MODELS_DIR = Path(__file__).resolve().parent
-DEFAULT_MODEL = "joint"
+DEFAULT_MODEL = "maskplanner-cuboids"
 SUFFIX = ".pt"
 # What a shipped model keeps of a training checkpoint (no optimizer, RNG or sample lists: they are the run's).
 SHIPPED_KEYS = ("format", "model", "config", "scale_mm", "fingerprint", "epoch", "best", "curriculum")
