@@ -6,6 +6,7 @@
     python bench/bench_raster.py eval                # `ocmg eval` metrics of the raster planner beside the GT, on
                                                      # the test splits of freshly generated synthetic categories
     python bench/bench_raster.py realparts [DIR]     # `ocmg run --planner raster` on every real part file
+    python bench/bench_raster.py realparts --poses   # the same parts planned and repaired as poses alone
 
 Everything runs in a temporary folder (or --out). State the machine when quoting: the project's is 2 CPU cores, no
 GPU, shared with other jobs.
@@ -114,8 +115,9 @@ def evaluation(args):
         synthesize(cat, args.count, args.seed, data, jobs=1)
         for name in read_split(data / cat, "test"):
             sample = load_sample(data / cat, name)
-            surface = PaintSurface(sample.mesh, SIM)
-            paths, _ = plan_raster(surface, GUN, SIM.floor, SIM.pose_spacing_mm)
+            # the expert paints every face, the bottom included: plan as for a hanging part, as eval simulates
+            surface = PaintSurface(sample.mesh, EvalConfig().sim)
+            paths, _ = plan_raster(surface, GUN, False, SIM.pose_spacing_mm)
             for folder, value in ((pred, paths), (gt_pred, sample.paths)):
                 (folder / cat).mkdir(parents=True, exist_ok=True)
                 (folder / cat / f"{name}.txt").write_bytes(trajectory_bytes(value))
@@ -135,7 +137,31 @@ def evaluation(args):
                   f"{s['path_ap']['mean']:.3f} | {s['coverage']['mean']:.4f} |")
 
 
+def realparts_poses(args):
+    """Raster plan and repair of every real part as untimed poses (no robot): what the planner itself achieves."""
+    from ocmg.ingest import IngestError, find_part_files, ingest
+
+    print("| part | faces | plan s | coverage poses | after repair | repair s | paths (added) | left mm^2 | note |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for f in find_part_files([Path(args.dir)]):
+        try:
+            part = ingest(f)
+            surface = PaintSurface(part.mesh, SIM)
+        except (IngestError, ValueError) as err:
+            print(f"| {f.name} | | | | | | | | {str(err)[:110]} |", flush=True)
+            continue
+        t = time.perf_counter()
+        paths, _ = plan_raster(surface, GUN, SIM.floor, SIM.pose_spacing_mm)
+        t1 = time.perf_counter()
+        _, log = repair_poses(surface, paths, SIM, GUN)
+        print(f"| {f.name} | {surface.n_faces} | {t1 - t:.1f} | {log['coverage_before']:.4f} | "
+              f"{log['coverage_after']:.4f} | {time.perf_counter() - t1:.1f} | {paths.n_paths} ({log['paths_added']}) | "
+              f"{log['patches_left']['area_mm2']:.0f} | |", flush=True)
+
+
 def realparts(args):
+    if args.poses:
+        return realparts_poses(args)
     out = Path(args.out or tempfile.mkdtemp(prefix="ocmg_bench_real_"))
     cmd = [sys.executable, "-m", "ocmg", "run", args.dir, "--planner", "raster", "--out", str(out), "--force"]
     t = time.perf_counter()
@@ -168,6 +194,7 @@ def main():
     ap.add_argument("--count", type=int, default=3, help="parts per category (eval: samples, 20 %% are test)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--cell", action="store_true", help="also through the default cell (reach, retime, simulate)")
+    ap.add_argument("--poses", action="store_true", help="realparts: untimed poses alone, no robot (fast)")
     ap.add_argument("--out", help="folder for generated data and outputs (default: a temporary one)")
     args = ap.parse_args()
     {"timing": timing, "synthetic": synthetic, "eval": evaluation, "realparts": realparts}[args.what](args)

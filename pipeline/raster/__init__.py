@@ -86,7 +86,7 @@ def face_set_paths(surface: PaintSurface, faces: np.ndarray, normals: np.ndarray
     """One region's faces (indices into surface, with side normals (m, 3) and spray directions (m, 3)) -> its
     passes pitch_mm apart, kept above the floor, as serpentine pieces joined where the gun can stay on:
     [(positions (k, 3), approach (k, 3)), ...]."""
-    across, along = gun.radii_mm
+    along = gun.radii_mm[1]
     lines = region_passes(surface.centroids_mm[faces], normals, approach, surface.areas_mm2[faces], pitch_mm,
                           config.margin * along, config.join_gap * 2 * along, spacing_mm, config.smooth * pitch_mm)
     lines = [above_floor(segments, gun.standoff_mm, floor_z_mm) for segments in lines]

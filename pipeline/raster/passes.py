@@ -3,7 +3,7 @@ deposition points on the surface and spray directions from the smoothed per-face
 
 The pitch is the widest spacing at which overlapping passes lay an even film: the lateral film profile of one pass
 (the footprint profile integrated along the travel) summed over passes `pitch` apart must not ripple by more than
-`ripple` of its mean. For the default beta-2 cone of 75 mm radius that is about 0.9 radius.
+`ripple` of its mean. For the default beta-2 cone of 75 mm radius and 15 % ripple that is 96 mm.
 """
 from __future__ import annotations
 
