@@ -41,11 +41,14 @@ def settings():
 
 
 def programs(out: Path) -> dict:
-    """Every file of every part folder, summary.json without its timings."""
+    """Every file of every part folder, summary.json without its timings, the report page (which shows them) only
+    checked to be there."""
     found = {}
     for folder in sorted(p for p in out.iterdir() if p.is_dir()):
         for f in sorted(folder.iterdir()):
             data = f.read_bytes()
+            if f.name == "report.html":
+                data = len(data) > 0
             if f.name == "summary.json":
                 summary = json.loads(data)
                 summary.pop("seconds")

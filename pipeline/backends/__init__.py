@@ -8,6 +8,7 @@ driver alone writes the part folders and the manifest.
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from typing import Callable, Iterator, Sequence
 
@@ -48,7 +49,7 @@ class Backend:
     def describe(self) -> str:
         if self.kind == "ray":
             return f"ray cluster at {self.address}" if self.address else \
-                f"local ray ({self.cpus or 'all'} CPUs)"
+                f"local ray ({self.cpus or os.cpu_count()} CPUs)"
         return "this process" if self.jobs == 1 else f"{self.jobs} local worker processes"
 
 

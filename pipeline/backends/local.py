@@ -38,6 +38,7 @@ def run_calls(backend: Backend, fn: Callable, calls: Sequence[tuple]) -> Iterato
                                    initializer=_start_worker, initargs=(ONE_THREAD_ENV,))
         running: dict[Future, int] = {}
         broken: list[int] = []
+        clean = False  # every call in flight came back: wait for the workers to exit
         try:
             while todo or running:
                 while todo and len(running) < backend.jobs and not broken:
@@ -56,8 +57,9 @@ def run_calls(backend: Backend, fn: Callable, calls: Sequence[tuple]) -> Iterato
                     except Exception as err:  # fn itself must not raise; report rather than stop the batch
                         result = Lost(f"the worker failed: {type(err).__name__}: {err}")
                     yield i, result
-        finally:
-            pool.shutdown(wait=not broken, cancel_futures=True)
+            clean = not broken
+        finally:  # a broken pool, or the driver stopping early (an error, Ctrl-C): do not wait on the workers
+            pool.shutdown(wait=clean, cancel_futures=True)
         for i in broken:
             deaths[i] += 1
             if deaths[i] >= backend.attempts:
