@@ -14,26 +14,18 @@ import time
 from pathlib import Path
 
 from ocmg.report import ReportData, part_report, write_index
+from ocmg.report.browser import headless_chromium, wait_plotted
 
 
 def browser_seconds(page: Path) -> float:
     """Seconds from navigation until every plot of the page is drawn, in headless Chromium (SwiftShader WebGL)."""
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    options = webdriver.ChromeOptions()
-    options.binary_location = shutil.which("chromium")
     profile = tempfile.mkdtemp(prefix="ocmg-bench-")
-    for arg in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                f"--user-data-dir={profile}", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"):
-        options.add_argument(arg)
-    browser = webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=options)
+    browser = headless_chromium(profile)
     try:
         start = time.perf_counter()
         browser.get(page.as_uri())
-        while browser.execute_script("return document.body.dataset.plotted || null") is None:
-            time.sleep(0.05)
+        if wait_plotted(browser) != "yes":
+            raise RuntimeError(f"{page}: the plots were not drawn")
         return time.perf_counter() - start
     finally:
         browser.quit()

@@ -145,32 +145,16 @@ def test_large_meshes_are_decimated_for_display_only():
 # ---------------------------------------------------------------------------------------------- in a browser
 
 
-def _browser():
-    """A headless Chromium driven by chromedriver, or skip saying why not."""
-    webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed (pip install .[test])")
-    chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
-    if not (chromium and driver):
-        pytest.skip("Chromium is not installed (Debian: apt-get install chromium chromium-driver; "
-                    "scripts/install.sh --test does it)")
-    from selenium.webdriver.chrome.service import Service
-
-    options = webdriver.ChromeOptions()
-    options.binary_location = chromium
-    profile = tempfile.mkdtemp(prefix="ocmg-chromium-")
-    for arg in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                f"--user-data-dir={profile}", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-                "--window-size=1400,1800"):
-        options.add_argument(arg)  # WebGL without a GPU: SwiftShader
-    options.set_capability("goog:loggingPrefs", {"browser": "ALL", "performance": "ALL"})
-    browser = webdriver.Chrome(service=Service(driver), options=options)
-    browser.set_page_load_timeout(300)
-    return browser, profile
-
-
 @pytest.fixture(scope="module")
 def browser():
-    b, profile = _browser()
+    """A headless Chromium driven by chromedriver, or skip saying why not."""
+    from ocmg.report.browser import NoBrowser, headless_chromium
+
+    profile = tempfile.mkdtemp(prefix="ocmg-chromium-")
+    try:
+        b = headless_chromium(profile)
+    except NoBrowser as err:
+        pytest.skip(str(err))
     yield b
     b.quit()
     shutil.rmtree(profile, ignore_errors=True)
@@ -178,14 +162,11 @@ def browser():
 
 def _open(browser, path: Path) -> tuple[list[dict], list[str]]:
     """Load a page and wait for its plots; returns (console messages, URLs the page requested)."""
-    import time
+    from ocmg.report.browser import wait_plotted
 
     browser.get_log("browser"), browser.get_log("performance")  # drop what came before
     browser.get(path.as_uri())
-    deadline = time.time() + 300  # software WebGL on a loaded machine can take a minute
-    while time.time() < deadline and browser.execute_script("return document.body.dataset.plotted || null") is None \
-            and browser.find_elements("css selector", "script.ocmg-figure"):
-        time.sleep(0.25)
+    wait_plotted(browser)  # software WebGL on a loaded machine can take a minute
     console = browser.get_log("browser")
     requests = []
     for entry in browser.get_log("performance"):
