@@ -425,6 +425,9 @@ def test_relabel_by_neighbours_votes_and_leaves_agreeing_segments():
     labels = np.array([0, 0, 1, 0, 0, 1])
     probs = np.full((2, 6), 0.5)
     assert relabel_by_neighbours(labels, probs, src, dst, cost, 0.025).tolist() == [0, 0, 0, 0, 0, 1]
+    # a confident mask's only segment is a short path of its own (a window bar), not a mislabelled segment
+    alone = np.array([0, 0, 2, 0, 0, 1])
+    assert relabel_by_neighbours(alone, np.full((3, 6), 0.5), src, dst, cost, 0.025).tolist() == alone.tolist()
 
 
 def test_presets_name_the_compared_algorithms():

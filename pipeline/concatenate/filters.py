@@ -75,7 +75,8 @@ def relabel_by_neighbours(labels: np.ndarray, probs: np.ndarray, src: np.ndarray
     probs (n_labels, m): each segment's mask probabilities; src, dst, cost (E,): links of all segments (any
     mask). A segment's neighbours are the segments linked to or from it with cost below `evidence`. When it has
     some and none of them shares its label, it takes the label most of them have (ties: its own most likely of
-    those). Repeated `rounds` times, so two mislabelled neighbours are fixed from the outside in.
+    those), unless it is its mask's only segment (a confident mask of one segment is a short path of its own, e.g.
+    a window bar). Repeated `rounds` times, so two mislabelled neighbours are fixed from the outside in.
     """
     close = cost < evidence
     a = np.concatenate([src[close], dst[close]])
@@ -86,7 +87,8 @@ def relabel_by_neighbours(labels: np.ndarray, probs: np.ndarray, src: np.ndarray
         votes = np.zeros((m, n_labels))
         np.add.at(votes, (a, labels[b]), 1.0)
         has = votes.sum(axis=1) > 0
-        alone = has & (votes[np.arange(m), labels] == 0)
+        crowded = np.bincount(labels, minlength=n_labels)[labels] > 1  # a confident mask's only segment stays
+        alone = has & crowded & (votes[np.arange(m), labels] == 0)
         if not alone.any():
             break
         tie_break = votes[alone] + 1e-3 * probs[:, alone].T
