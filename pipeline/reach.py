@@ -28,7 +28,7 @@ from scipy.spatial.transform import Rotation
 from .paths import Paths
 from .robot.body import LINKS, body_hits
 from .robot.cell import CellConfig, Placement
-from .robot.ik import REACHABLE, candidates, nearest, reason_text
+from .robot.ik import candidates, nearest, reason_text
 from .robot.opw import rot_z
 from .robot.placement import choose_placement
 

@@ -194,14 +194,18 @@ def _final_check(clear: Clearance, q, track, pres, spray, path, rch: Reach, posi
             if bad:
                 problems.append(f"presentation {p}: the nozzle is inside or crosses the part at {bad} "
                                 f"{'painting' if painting else 'air, approach or retract'} samples")
-    for i in np.flatnonzero(hits.any(1)):
-        link = LINKS[int(np.argmax(hits[i]))]
+    bad = np.flatnonzero(hits.any(1))
+    for run in np.split(bad, np.flatnonzero(np.diff(bad) > 1) + 1) if len(bad) else []:
+        link = LINKS[int(np.argmax(hits[run].any(0)))]
+        i = int(run[0])
         if spray[i]:
             sl = rch.path_slice(int(path[i]))
             k = int(np.argmin(np.linalg.norm(rch_positions(rch, sl) - positions[i], axis=1)))
-            problems.append(f"path {int(path[i])}: pose {k}: the robot's {link} hits the part")
+            problems.append(f"path {int(path[i])}: pose {k}: the robot's {link} hits the part "
+                            f"({len(run)} samples)")
         else:
-            problems.append(f"sample {int(i)} (air, approach or retract): the robot's {link} hits the part")
+            problems.append(f"samples {i}-{int(run[-1])} (air, approach or retract): the robot's {link} hits "
+                            f"the part")
 
 
 def rch_positions(rch: Reach, sl: slice) -> np.ndarray:
