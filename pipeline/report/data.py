@@ -133,8 +133,9 @@ def report_data(part, paths, reached, trajectory, coverage, cell) -> ReportData:
 def _path_presentation(trajectory, n_paths: int) -> np.ndarray:
     """(P,) presentation in which each path is painted (that of its first painting sample; -1: never painted)."""
     out = np.full(n_paths, -1, np.int32)
-    painting = np.flatnonzero(trajectory.spray & (trajectory.path_id >= 0))[::-1]  # reversed: the first one wins
-    out[trajectory.path_id[painting]] = trajectory.presentation[painting]
+    painting = np.flatnonzero(trajectory.spray & (trajectory.path_id >= 0))
+    paths, first = np.unique(trajectory.path_id[painting], return_index=True)
+    out[paths] = trajectory.presentation[painting[first]]
     return out
 
 

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..simulate.coverage import UNIFORMITY_BAND
 from . import figures as figs
 from .data import ReportData
 from .html import esc, figure_block, page
@@ -31,6 +32,9 @@ def planner_text(summary: dict) -> tuple[str, str]:
     text = str(model or summary.get("plan", {}).get("planner", "?"))
     if text.startswith("paths from "):
         return "paths given", text
+    if text == "raster":
+        pitch = summary.get("plan", {}).get("pitch_mm")
+        return "raster (geometric)", f"pass pitch {pitch:g} mm" if isinstance(pitch, (int, float)) else ""
     return text, ""
 
 
@@ -51,7 +55,7 @@ def key_figures(summary: dict) -> str:
     if cf:
         uni = cf.get("uniformity")
         items.append(_figure("film uniformity", _pct(uni),
-                             esc(f"share of the paintable area within ±20 % of the mean "
+                             esc(f"share of the paintable area within ±{100 * UNIFORMITY_BAND:.0f} % of the mean "
                                  f"{cf['thickness_mean_um']:.1f} µm (p5 {cf['thickness_p5_um']:.1f}, "
                                  f"p95 {cf['thickness_p95_um']:.1f} µm)")))
     reach_ok = summary.get("reachable")
