@@ -74,24 +74,28 @@ def relabel_by_neighbours(labels: np.ndarray, probs: np.ndarray, src: np.ndarray
 
     probs (n_labels, m): each segment's mask probabilities; src, dst, cost (E,): links of all segments (any
     mask). A segment's neighbours are the segments linked to or from it with cost below `evidence`. When it has
-    some and none of them shares its label, it takes the label most of them have (ties: its own most likely of
-    those), unless it is its mask's only segment (a confident mask of one segment is a short path of its own, e.g.
-    a window bar). Repeated `rounds` times, so two mislabelled neighbours are fixed from the outside in.
+    some and none of them shares its label, it takes the label most of its other neighbours have (those that
+    agree with one of their own neighbours: two mislabelled segments side by side do not vote for each other;
+    ties: its own most likely of those), unless it is its mask's only segment (a confident mask of one segment is
+    a short path of its own, e.g. a window bar). Repeated `rounds` times, so a run of mislabelled segments is
+    fixed from the outside in.
     """
     close = cost < evidence
     a = np.concatenate([src[close], dst[close]])
     b = np.concatenate([dst[close], src[close]])
     labels = labels.copy()
     n_labels, m = probs.shape
+    rows = np.arange(m)
     for _ in range(rounds):
         votes = np.zeros((m, n_labels))
         np.add.at(votes, (a, labels[b]), 1.0)
-        has = votes.sum(axis=1) > 0
         crowded = np.bincount(labels, minlength=n_labels)[labels] > 1  # a confident mask's only segment stays
-        alone = has & crowded & (votes[np.arange(m), labels] == 0)
-        if not alone.any():
+        alone = (votes.sum(axis=1) > 0) & (votes[rows, labels] == 0)
+        trusted = np.zeros((m, n_labels))
+        voters = ~alone[b]
+        np.add.at(trusted, (a[voters], labels[b[voters]]), 1.0)
+        move = alone & crowded & (trusted.sum(axis=1) > 0)
+        if not move.any():
             break
-        tie_break = votes[alone] + 1e-3 * probs[:, alone].T
-        changed = tie_break.argmax(axis=1)
-        labels[np.flatnonzero(alone)] = changed
+        labels[move] = (trusted[move] + 1e-3 * probs[:, move].T).argmax(axis=1)
     return labels
