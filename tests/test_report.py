@@ -55,6 +55,8 @@ def test_run_writes_a_small_self_contained_report_per_part_and_an_index(run_dir)
     assert f"{summary['cycle_time_s']:.1f} s" in page and summary["config_sha256"][:16] in page
     for section in ("view-3d", "plot-thickness", "plot-speed", "plot-joints", "plot-presentations"):
         assert f'data-target="{section}"' in page
+    assert ("uncovered faces (\\u003c" in page) == (figures["n_uncovered_faces"] > 0)  # a layer when there are any
+    assert ("unreachable poses (" in page) == (summary["unreachable_poses"] > 0)
     # nothing from outside: no URL to load anything from
     assert "src=\"http" not in page and "href=\"http" not in page and "<link" not in page
     # the hostile file name is text, never markup (also inside the JSON of the figures)
