@@ -75,9 +75,9 @@ def parse_exporter_spec(spec: str) -> tuple[str, dict[str, str]]:
 
 def plan_exports(specs: Iterable[str] = (), tables: Mapping[str, Mapping] | None = None, tables_source: str = "",
                  registry: Registry | None = None) -> ExportPlan:
-    """The required exporters, those named in `specs` (--exporter NAME[:KEY=VALUE,...]) and those with a table in
-    the cell config (`tables`: {name: {option: value}} from `[exporters.NAME]`), in that order. Command-line options
-    override the table's, key by key. An unknown exporter or option is an ExporterError; so is a named exporter
+    """The required exporters, then those with a table in the cell config (`tables`: {name: {option: value}} from
+    `[exporters.NAME]`), then those named in `specs` (--exporter NAME[:KEY=VALUE,...]), each once. Command-line
+    options override the table's, key by key. An unknown exporter or option is an ExporterError; so is a named exporter
     whose plugin failed to load (with the reason)."""
     registry = registry or load_registry()
     tables = dict(tables or {})
