@@ -65,7 +65,7 @@ def test_a_full_disk_fails_the_part_clearly_and_keeps_what_was_there(small_disk)
     (out / "notes.txt").write_text("kept")
     result = run_part(out)
     assert result.returncode == 1
-    assert "No space left on device" in result.stdout + result.stderr
+    assert "No space left on device" in " ".join((result.stdout + result.stderr).split())  # rich wraps lines
     assert "Traceback" not in result.stdout + result.stderr
     assert (out / "notes.txt").read_text() == "kept"
     assert not (out / "cabinet").exists() and not list(out.glob(".*partial"))
