@@ -42,15 +42,19 @@ PARTS = {"box": a_box, "frame": a_frame, "open_shelf": an_open_shelf, "bent_brac
          "pocket_part": a_pocket_part}
 
 
+# Through the default cell (its robot cannot reach deep into the open shelf's compartments: see bench_raster.py)
+CELL_PARTS = ("box", "frame", "bent_bracket", "pocket_part")
+
+
 @pytest.fixture(scope="module")
 def raster_run(tmp_path_factory):
-    """`ocmg run --planner raster` (repair on by default) on two of the parts, through the default cell."""
+    """`ocmg run --planner raster` (repair on by default) on the parts, through the default cell."""
     root = tmp_path_factory.mktemp("raster_run")
-    for name in ("box", "pocket_part"):
+    for name in CELL_PARTS:
         PARTS[name]().export(root / f"{name}.stl")
     out = root / "programs"
-    result = subprocess.run([sys.executable, "-m", "ocmg", "run", str(root / "box.stl"), str(root / "pocket_part.stl"),
-                             "--planner", "raster", "--out", str(out)], capture_output=True, text=True, timeout=900)
+    result = subprocess.run([sys.executable, "-m", "ocmg", "run", str(root), "--planner", "raster", "--jobs", "2",
+                             "--out", str(out)], capture_output=True, text=True, timeout=1800)
     return out, result
 
 
@@ -58,7 +62,7 @@ def test_raster_run_writes_programs_with_the_repair_in_the_summary(raster_run):
     out, result = raster_run
     assert result.returncode == 0, result.stdout + result.stderr
     assert "raster (geometric), repair to 97 % coverage" in result.stdout
-    for name in ("box", "pocket_part"):
+    for name in CELL_PARTS:
         summary = json.loads((out / name / "summary.json").read_text())
         assert summary["plan"]["planner"] == "raster" and summary["n_paths"] >= 3
         log = summary["repair"]
@@ -72,6 +76,6 @@ def test_raster_run_writes_programs_with_the_repair_in_the_summary(raster_run):
 def test_raster_run_reaches_the_coverage_target_through_the_cell(raster_run):
     out, result = raster_run
     assert result.returncode == 0, result.stdout + result.stderr
-    for name in ("box", "pocket_part"):
+    for name in CELL_PARTS:
         summary = json.loads((out / name / "summary.json").read_text())
         assert summary["coverage"] >= 0.97, (name, summary["repair"])
