@@ -90,7 +90,7 @@ def main():
         paint = traj.spray
         print(f"{name:12s}: {len(paths.path_ids):5d} poses ({len(r.dense_path_ids)} dense), "
               f"reach {rw:5.2f} s wall {rc:5.2f} s CPU | retime {tw:5.2f} s wall {tc:5.2f} s CPU | "
-              f"{r.reachable.mean():.1%} poses reachable, presentations {sorted(set(r.presentation.tolist()))}, "
+              f"{r.reachable.mean():.1%} poses reachable, presentations {sorted(set(r.presentation.tolist()) - {-1})}, "
               f"cycle {traj.duration_s:.1f} s, spraying {np.diff(traj.time_s)[paint[1:] & paint[:-1]].sum():.1f} s, "
               f"{len(traj.time_s)} samples, {len(traj.problems)} retime problems, "
               f"{len(verify(traj, cell))} verify problems")
