@@ -4,7 +4,13 @@
 
 One more part per category that `make_examples.py` leaves out (a tall cuboid and a container, from ocmg's synthetic
 generators, with their expert paths after RDP in examples/paths), and one unusual part no generator makes: an
-L-shaped bracket (two boxes joined), to show what the planner does outside its training categories.
+L-shaped bracket (two boxes joined), to show what a planner does outside the training categories. Its taught paths
+(examples/paths/l_bracket.txt) are the raster planner's, after RDP:
+
+    ocmg run examples/parts/l_bracket.stl --planner raster --no-simulate --out /tmp/lb
+    python -c "from ocmg.data.paintnet import read_trajectory; from ocmg.simplify import simplify; \
+from ocmg.exporters.paintnet_offline import trajectory_bytes; import sys; sys.stdout.buffer.write(trajectory_bytes(\
+simplify(read_trajectory('/tmp/lb/l_bracket/paths.txt', any_order=True))))" > examples/paths/l_bracket.txt
 """
 from pathlib import Path
 
