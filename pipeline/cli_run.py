@@ -25,7 +25,7 @@ def _model_file(value):
     try:
         return resolve_model(value)
     except FileNotFoundError as err:
-        raise click.UsageError(str(err))
+        raise click.UsageError(f"{err}; or plan without a model: --planner raster, or --paths DIR")
 
 
 def _load_cell(path):
