@@ -40,21 +40,22 @@ REPAIR_TILTS_DEG = (0.0, 25.0, 45.0, 65.0, 80.0)  # per-face directions of the l
 @dataclass(frozen=True)
 class RepairConfig:
     """target: absolute coverage of the paintable exterior at which repair stops. rounds: at most this many.
-    max_patches: largest uncovered patches given a path per round. min_reachable: a repair path is kept when the
-    robot reaches at least this fraction of its poses. min_visible: a direction is tried for a patch when the nozzle
-    sees at least this fraction of the patch's area from it."""
+    max_paths: at most this many repair paths per round, for the largest patches first. min_reachable: a repair
+    path is kept when the robot reaches at least this fraction of its poses. min_visible: a direction is tried for a
+    patch when the nozzle sees at least this fraction of the patch's area from it. A round whose paths do not raise
+    the coverage (more paint also raises the relative target) is dropped."""
 
     target: float = 0.97
     rounds: int = 3
-    max_patches: int = 40
+    max_paths: int = 40
     min_reachable: float = 0.5
     min_visible: float = 0.5
 
     def __post_init__(self):
         if not 0 < self.target <= 1:
             raise ValueError(f"RepairConfig.target must be in (0, 1], got {self.target}")
-        if self.rounds < 1 or self.max_patches < 1:
-            raise ValueError("RepairConfig.rounds and max_patches must be >= 1")
+        if self.rounds < 1 or self.max_paths < 1:
+            raise ValueError("RepairConfig.rounds and max_paths must be >= 1")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -155,7 +156,7 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, paint: Painter, sim
             break
         pieces, n_patches = [], 0
         for faces in uncovered_patches(surface, current):
-            if n_patches >= config.max_patches:
+            if len(pieces) >= config.max_paths:
                 break
             if exhausted[faces].all():
                 continue
@@ -169,7 +170,7 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, paint: Painter, sim
                 new = patch_paths_per_face(surface, faces, gun, sim.pose_spacing_mm, fz, raster)
             else:
                 new = patch_paths(surface, faces, options[k], gun, sim.pose_spacing_mm, fz, raster)
-            pieces += new
+            pieces += new[:config.max_paths - len(pieces)]
             n_patches += bool(new)
         if not pieces:
             break
@@ -177,10 +178,14 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, paint: Painter, sim
         rounds.append({"round": r + 1, "patches": n_patches, "paths_tried": len(pieces), "paths_kept": kept.n_paths})
         if kept.n_paths == 0:
             continue
-        thickness = thickness + laid
-        current = coverage_figures(surface, thickness, sim)
+        trial = coverage_figures(surface, thickness + laid, sim)
+        rounds[-1]["coverage"] = round(trial.absolute_coverage, 4)
+        if trial.absolute_coverage <= current.absolute_coverage:
+            # more paint raised the mean (and with it a relative target) more than it filled: not worth its paths
+            rounds[-1]["paths_kept"] = 0
+            continue
+        thickness, current = thickness + laid, trial
         added.append(kept)
-        rounds[-1]["coverage"] = round(current.absolute_coverage, 4)
     return added, current, rounds, exhausted
 
 
