@@ -116,7 +116,7 @@ def param_counts(preset: str) -> dict:
     return out
 
 
-def curves(run_dirs: list[Path], out_png: Path | None) -> None:
+def curves(run_dirs: list[Path], out_png: Path | None, labels: list[str] | None = None) -> None:
     """Learning curves of finished or running `ocmg train` runs: validation PCD and path-count accuracy against
     wall-clock minutes (the summed epoch times in log.jsonl, validation excluded), printed and plotted."""
     import json
@@ -126,7 +126,7 @@ def curves(run_dirs: list[Path], out_png: Path | None) -> None:
         records = [json.loads(line) for line in (run / "log.jsonl").read_text().splitlines() if line.strip()]
         minutes = np.cumsum([r["seconds"] for r in records]) / 60
         val = [(m, r["val_pcd"], r["val_nop_accuracy"], r["epoch"]) for m, r in zip(minutes, records) if "val_pcd" in r]
-        series[run.name] = val
+        series[labels[len(series)] if labels else run.name] = val
         print(f"{run.name}: {len(records)} epochs in {minutes[-1]:.1f} min ({60 * minutes[-1] / len(records):.0f} "
               f"s/epoch)")
         for m, p, acc, e in val:
@@ -138,14 +138,17 @@ def curves(run_dirs: list[Path], out_png: Path | None) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4.2))
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4.2), sharey=True)
     for name, val in series.items():
         ax.plot([v[0] for v in val], [v[1] for v in val], marker="o", ms=3, label=name)
-    ax.set_xlabel("training wall-clock (min; 1 thread, 2 shared CPU cores)")
+        bx.plot([v[3] + 1 for v in val], [v[1] for v in val], marker="o", ms=3, label=name)
+    ax.set_xlabel("training wall-clock, validation excluded (min)")
+    bx.set_xlabel("epoch")
     ax.set_ylabel("validation PCD (lower is better)")
-    ax.set_yscale("log")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    for a in (ax, bx):
+        a.set_yscale("log")
+        a.grid(True, which="both", alpha=0.3)
+    bx.legend()
     fig.tight_layout()
     fig.savefig(out_png, dpi=110)
     print(f"plot: {out_png}")
@@ -159,11 +162,12 @@ def main(argv=None) -> None:
     ap.add_argument("--paper-batch", type=int, default=8, help="training batch for paper/pointwise on CPU")
     ap.add_argument("--curves", type=Path, nargs="+", default=None, help="run folders of `ocmg train` to compare")
     ap.add_argument("--plot", type=Path, default=None, help="with --curves: write the plot (PNG) here")
+    ap.add_argument("--labels", default=None, help="with --curves: comma-separated legend labels, one per run")
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     if args.curves is not None:
-        curves(args.curves, args.plot)
+        curves(args.curves, args.plot, args.labels.split(",") if args.labels else None)
         return
     print(f"torch {torch.__version__}, {args.threads} threads, medians of {args.repeats}")
     for preset in args.presets.split(","):
