@@ -29,17 +29,10 @@ def _model_file(value):
 
 
 def _load_cell(path):
-    """(cell, its [exporters.NAME] option tables): the tables belong to the export stage, not to the cell."""
-    from .robot.cell import cell_from_dict, default_cell
-    from .robot.model import read_toml
+    """(cell, its [exporters.NAME] option tables)."""
+    from .robot.cell import default_cell, read_cell_file
 
-    if not path:
-        return default_cell(), {}
-    data = read_toml(path, "cell")
-    tables = data.pop("exporters", {})
-    if not isinstance(tables, dict):
-        raise ValueError(f"{path}: key 'exporters': must be a table of [exporters.NAME] tables")
-    return cell_from_dict(data, str(path), path.parent), tables
+    return read_cell_file(path) if path else (default_cell(), {})
 
 
 @click.command("run")

@@ -495,7 +495,17 @@ def cell_from_dict(data: dict, source: str = "<cell>", relative_to: Path | None 
                       reach=ReachConfig(**reach), presentation=PresentationConfig(**pres), source=source, **kw)
 
 
-def load_cell(path: str | Path) -> CellConfig:
-    """Read a cell TOML file (robot paths inside it are relative to the file's folder)."""
+def read_cell_file(path: str | Path) -> tuple[CellConfig, dict]:
+    """A cell TOML file -> (the cell, its `[exporters.NAME]` option tables, which belong to the export stage).
+    Robot paths inside the file are relative to the file's folder."""
     path = Path(path)
-    return cell_from_dict(read_toml(path, "cell"), str(path), path.parent)
+    data = read_toml(path, "cell")
+    tables = data.pop("exporters", {})
+    if not isinstance(tables, dict):
+        raise ValueError(f"{path}: key 'exporters': must be a table of [exporters.NAME] tables")
+    return cell_from_dict(data, str(path), path.parent), tables
+
+
+def load_cell(path: str | Path) -> CellConfig:
+    """Read a cell TOML file; its exporter tables are valid there and left to `read_cell_file`'s callers."""
+    return read_cell_file(path)[0]
