@@ -2,6 +2,7 @@
 in the PaintNet trajectory format."""
 from __future__ import annotations
 
+from contextlib import nullcontext
 from pathlib import Path
 
 import click
@@ -49,7 +50,7 @@ def train(data_dirs: tuple[Path, ...], category: str | None, preset: str | None,
         torch.set_num_threads(threads)
     console = Console()
     try:
-        with console.status("preprocessing", spinner="dots") if not quiet else _nothing() as status:
+        with nullcontext() if quiet else console.status("preprocessing", spinner="dots") as status:
             result = train_folders(list(data_dirs), run_dir, preset=preset, category=category, settings=settings,
                                    resume=resume, epochs=epochs, encoder_weights=encoder_weights, device=device,
                                    cache_dir=cache_dir, console=console, progress=not quiet,
@@ -64,12 +65,6 @@ def train(data_dirs: tuple[Path, ...], category: str | None, preset: str | None,
         line += f" (validation PCD {final['val_pcd']:.2f}, path-count accuracy {final['val_nop_accuracy']:.2f})"
     console.print(line)
     console.print(f"per-epoch log: {run_dir / 'log.jsonl'}")
-
-
-def _nothing():
-    from contextlib import nullcontext
-
-    return nullcontext()
 
 
 @click.command("predict")
