@@ -46,7 +46,7 @@ def _load_cell(path):
               help="Use ready-made paths instead of a planner: <part file stem>.txt in the PaintNet format.")
 @click.option("--planner", type=click.Choice(["model", "raster", "paths"]), default=None,
               help="model: --model; raster: the geometric planner (no model needed); paths: --paths "
-                   "[default: model with --model, paths with --paths].")
+                   "[default: paths with --paths, else the shipped model, else raster while no model ships].")
 @click.option("--repair/--no-repair", default=True, show_default=True,
               help="Coverage-driven repair: paint what the first plan leaves uncovered, a few rounds at most.")
 @click.option("--coverage-target", type=click.FloatRange(0.0, 1.0, min_open=True), default=0.97, show_default=True,
@@ -71,7 +71,11 @@ def run(inputs, out_dir, model, paths_dir, planner, repair, coverage_target, cel
         force):
     """Plan, check, time and export spray-painting programs for part files and folders of them."""
     console = Console()
-    planner = planner or ("paths" if paths_dir is not None else "model")
+    given_planner = planner
+    if planner is None:  # the shipped model when there is one, else the geometric planner, which needs none
+        from .models import default_installed
+
+        planner = "paths" if paths_dir is not None else "model" if model or default_installed() else "raster"
     if planner == "model" and paths_dir is None:
         model = _model_file(model)
     given = {"model": model, "paths": paths_dir}
@@ -115,7 +119,8 @@ def run(inputs, out_dir, model, paths_dir, planner, repair, coverage_target, cel
         simulate=not no_simulate, ingest=IngestConfig(units=units),
         # The cell's gun, and the underside left out unless the part hangs (CellConfig.sim_config).
         sim=cell_config.sim_config(SimConfig()))
-    what = {"model": f"model {model}", "paths": f"paths from {paths_dir}", "raster": "raster (geometric)"}[planner]
+    what = {"model": f"model {model}", "paths": f"paths from {paths_dir}", "raster": "raster (geometric)" + (
+        "" if given_planner else "; no trained model ships yet (`ocmg models`), so the geometric planner plans")}[planner]
     what += f", repair to {100 * coverage_target:g} % coverage" if repair else ", no repair"
     console.print(f"ocmg run: {len(files)} part file(s) -> {escape(str(out_dir))}\n"
                   f"  planner: {escape(what)}\n  cell: {escape(cell_config.source)} "

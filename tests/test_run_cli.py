@@ -146,3 +146,20 @@ def test_parallel_jobs_give_the_same_programs(tmp_path):
         assert result.returncode == 0, result.stdout + result.stderr
         outputs[jobs] = {p.stem: (out / p.stem / "waypoints.csv").read_bytes() for p in parts}
     assert outputs[1] == outputs[2]
+
+
+def test_plain_run_works_out_of_the_box_with_the_raster_planner_while_no_model_ships(tmp_path):
+    """`ocmg run parts/ --out programs/` with no planner option: the shipped model when one is installed, else the
+    geometric planner, said in the header, and a program for the part."""
+    from ocmg.models import default_installed
+
+    if default_installed():
+        pytest.skip("a default model ships: the plain run uses it (tests/test_infer_shipped.py)")
+    parts = tmp_path / "parts"
+    parts.mkdir()
+    (parts / "l_bracket.stl").write_bytes((Path(__file__).parents[1] / "examples/parts/l_bracket.stl").read_bytes())
+    r = ocmg("run", parts, "--out", tmp_path / "programs", "--no-simulate", "--no-repair")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "raster (geometric); no trained model ships yet" in " ".join(r.stdout.split())
+    summary = json.loads((tmp_path / "programs" / "l_bracket" / "summary.json").read_text())
+    assert summary["n_paths"] > 0 and summary["plan"]["planner"] == "raster"

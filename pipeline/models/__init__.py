@@ -49,6 +49,11 @@ def installed_models(folder: Path = MODELS_DIR) -> list[ShippedModel]:
     return out
 
 
+def default_installed(folder: Path = MODELS_DIR) -> bool:
+    """Whether the default model ships (without it, `ocmg run` plans with the raster planner)."""
+    return (Path(folder) / f"{DEFAULT_MODEL}{SUFFIX}").is_file()
+
+
 def resolve_model(value: str | Path | None, folder: Path = MODELS_DIR) -> Path:
     """--model value -> checkpoint file: an existing file, or the name of a shipped model; None means the default
     model. Raises FileNotFoundError with what is installed when neither fits."""
