@@ -95,8 +95,11 @@ def test_second_run_skips_up_to_date_parts_and_refuses_changed_settings(batch, f
 
 
 def test_usage_errors_are_clear(batch, tmp_path):
-    no_planner = ocmg("run", batch / "parts", "--out", tmp_path / "o")
-    assert no_planner.returncode == 2 and "--model" in no_planner.stderr
+    from ocmg.models import default_installed
+
+    if not default_installed():  # asking for the model planner with no model to use says what to give instead
+        no_model = ocmg("run", batch / "parts", "--planner", "model", "--out", tmp_path / "o")
+        assert no_model.returncode == 2 and "--model" in no_model.stderr and "--planner raster" in no_model.stderr
     unknown = ocmg("run", batch / "parts", "--paths", batch / "paths", "--out", tmp_path / "o",
                    "--exporter", "nope")
     assert unknown.returncode == 1 and "unknown exporter 'nope'" in unknown.stderr
