@@ -2,7 +2,8 @@
 
 A fresh interpreter per worker, with the thread variables set before numpy or torch load, rather than a fork of the
 driver: a fork would inherit the driver's thread pools and locks. At most `jobs` calls are in flight, so when a
-worker dies the calls it may have been running are known; they are retried on a fresh pool.
+worker dies the calls it may have been running are known; they are retried on a fresh pool, one at a time, so that a
+death is charged only to the call whose worker died (a call is lost after `attempts` deaths of its own).
 """
 from __future__ import annotations
 
@@ -32,6 +33,12 @@ def run_calls(backend: Backend, fn: Callable, calls: Sequence[tuple]) -> Iterato
         return
     deaths = [0] * len(calls)
     todo = list(range(len(calls)))
+    alone: set[int] = set()  # in flight when a worker died: rerun with nothing beside them
+
+    def room(running: dict) -> bool:
+        solo = todo[0] in alone or any(j in alone for j in running.values())
+        return len(running) < (1 if solo else backend.jobs)
+
     while todo:
         pool = ProcessPoolExecutor(max_workers=min(backend.jobs, len(todo)),
                                    mp_context=multiprocessing.get_context("spawn"),
@@ -41,7 +48,7 @@ def run_calls(backend: Backend, fn: Callable, calls: Sequence[tuple]) -> Iterato
         clean = False  # every call in flight came back: wait for the workers to exit
         try:
             while todo or running:
-                while todo and len(running) < backend.jobs and not broken:
+                while todo and not broken and room(running):
                     i = todo.pop(0)
                     running[pool.submit(fn, *calls[i])] = i
                 if not running:
@@ -61,8 +68,11 @@ def run_calls(backend: Backend, fn: Callable, calls: Sequence[tuple]) -> Iterato
         finally:  # a broken pool, or the driver stopping early (an error, Ctrl-C): do not wait on the workers
             pool.shutdown(wait=clean, cancel_futures=True)
         for i in broken:
-            deaths[i] += 1
-            if deaths[i] >= backend.attempts:
-                yield i, Lost(f"its worker process died on all {deaths[i]} attempts (killed, or out of memory?)")
+            if len(broken) > 1:  # which of them died is not known: each runs alone next
+                alone.add(i)
             else:
-                todo.append(i)
+                deaths[i] += 1
+                if deaths[i] >= backend.attempts:
+                    yield i, Lost(f"its worker process died on all {deaths[i]} attempts (killed, or out of memory?)")
+                    continue
+            todo.append(i)
