@@ -197,3 +197,29 @@ def test_auto_placement_reaches_what_the_default_placement_misses():
     assert cell.height_range_mm[0] <= placement.height_mm <= cell.height_range_mm[1]
     fixed = replace(cell, placement="fixed", part_position_mm=(1500.0, 0.0, 100.0))
     np.testing.assert_allclose(fixed.part_to_base(bounds, placement)[0, :3, 3], [1500.0, 0.0, 100.0])
+
+
+def test_auto_placement_scores_a_long_part_with_the_track_following_as_in_reach():
+    """The top of a 4.5 m long box under a 5 m track: the search scores a subsample of the path samples, but the
+    track follows the gun over every sample (its smoothing window is a length of path), so the share the search
+    reports is what the chosen placement reaches on every sample (it was 0.7 when the track followed the subsample)."""
+    from ocmg.paths import Paths
+    from ocmg.reach import reference_frames
+    from ocmg.robot.cell import cell_from_dict
+    from ocmg.robot.placement import choose_placement, reachable_share
+
+    cell = cell_from_dict({"part": {"height_range_mm": [0.0, 600.0]}, "robot_base": {"height_mm": 400.0},
+                           "track": {"axis_xy": [0.0, 1.0], "min_mm": -2500.0, "max_mm": 2500.0},
+                           "presentation": {"kind": "turntable", "angles_deg": [0.0, 180.0]}})
+    x = np.arange(-2250.0, 2251.0, 10.0)
+    passes = [np.stack([x if i % 2 == 0 else x[::-1], np.full_like(x, y), np.full_like(x, 1000.0)], 1)
+              for i, y in enumerate(np.arange(-350.0, 351.0, 100.0))]
+    top = np.concatenate(passes)
+    paths = Paths.from_list([(top, np.tile([0.0, 0.0, -1.0], (len(top), 1)))])
+    tcp = np.tile(np.eye(4), (len(top), 1, 1))
+    tcp[:, :3, :3], tcp[:, :3, 3] = reference_frames(paths), top
+    bounds = np.array([[-2250.0, -400.0, 0.0], [2250.0, 400.0, 1000.0]])
+    groups = np.zeros(len(top), int)
+    placement, share = choose_placement(cell, tcp, groups, bounds)
+    everywhere = reachable_share(cell, tcp, groups, bounds, [placement])[0]
+    assert share == pytest.approx(everywhere, abs=0.02) and everywhere > 0.95, (share, everywhere, placement)

@@ -3,7 +3,8 @@
 A coordinate search over the distance of the part's centre from the robot base axis, the height of its lowest point
 above the floor (within the cell's height_range_mm) and its turn about the vertical. Each candidate is scored by the
 share of (a subsample of) the densified path samples that some presentation reaches, with the cell's track
-following the gun, using the vectorised IK search (robot.ik.candidates) on all candidates at once.
+following the gun (over every sample, so that its smoothing window spans the same length of path as in reach), using
+the vectorised IK search (robot.ik.candidates) on all candidates at once.
 """
 from __future__ import annotations
 
@@ -22,23 +23,25 @@ YAW_STEP_DEG = 15.0
 
 
 def reachable_share(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray, bounds_mm: np.ndarray,
-                    placements: list[Placement], rolls: int = SEARCH_ROLLS) -> np.ndarray:
-    """(k,) share of the TCP poses tcp_part (n, 4, 4) (part frame, path ids `groups` (n,)) reached under some
-    presentation, for each placement."""
+                    placements: list[Placement], rolls: int = SEARCH_ROLLS, pick: np.ndarray | None = None
+                    ) -> np.ndarray:
+    """(k,) share of the TCP poses tcp_part[pick] reached under some presentation, for each placement. tcp_part:
+    (n, 4, 4) consecutive path samples (part frame, about motion.grid_mm apart, path ids `groups` (n,)), all of which
+    the track follows; pick: indices of the samples scored (default: all)."""
     rolls_rad = np.arange(rolls) * (2 * np.pi / rolls)
+    pick = np.arange(len(tcp_part)) if pick is None else np.asarray(pick)
     poses, owner = [], []
     for k, pl in enumerate(placements):
         for T in cell.part_to_base(bounds_mm, pl):
-            tcp = T @ tcp_part
+            tcp = T @ tcp_part[pick]
             if cell.track is not None:
-                t = cell.track.follow(tcp[:, :3, 3], groups, cell.motion.grid_mm)
-                tcp = tcp.copy()
-                tcp[:, :3, 3] -= t[:, None] * cell.track.axis
+                t = cell.track.follow(tcp_part[:, :3, 3] @ T[:3, :3].T + T[:3, 3], groups, cell.motion.grid_mm)
+                tcp[:, :3, 3] -= t[pick, None] * cell.track.axis
             poses.append(tcp)
             owner.append(k)
     _, valid, _ = candidates(cell.robot, cell.flange_to_tcp(), np.concatenate(poses), rolls_rad,
                              cell.reach.wrist_singularity_deg)
-    ok = valid.any(1).reshape(len(owner), len(tcp_part))
+    ok = valid.any(1).reshape(len(owner), len(pick))
     share = np.zeros(len(placements))
     for k in range(len(placements)):
         share[k] = ok[np.asarray(owner) == k].any(0).mean()
@@ -52,7 +55,7 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
     if len(tcp_part) == 0:
         return cell.default_placement(bounds_mm), 1.0
     pick = np.unique(np.linspace(0, len(tcp_part) - 1, min(SAMPLES, len(tcp_part))).astype(int))
-    tcp, grp = tcp_part[pick], np.asarray(groups)[pick]
+    groups = np.asarray(groups)
     default = cell.default_placement(bounds_mm)
     pres = cell.presentation
     fixed_axis = pres.kind == "turntable" and pres.axis_xy_mm is not None
@@ -76,7 +79,7 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
 
     def best(cands: list[tuple[float, float, float]]):
         placed = [at(*c) for c in cands]
-        share = reachable_share(cell, tcp, grp, bounds_mm, placed)
+        share = reachable_share(cell, tcp_part, groups, bounds_mm, placed, pick=pick)
         # among the best, the one nearest the default placement (the arm's comfortable middle)
         tied = np.flatnonzero(share >= share.max() - 1e-9)
         k = min(tied, key=lambda i: abs(placed[i].distance_mm - default.distance_mm)
@@ -90,7 +93,7 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
         if s2 > score:
             (g, h, y), score = (g2, h2, y2), s2
     dh = (h_hi - h_lo) / max(HEIGHT_STEPS - 1, 1) / 2
-    fine = [(g + a, float(np.clip(h + b, h_lo, h_hi)), y)
+    fine = [(max(g + a, BASE_CLEARANCE_MM), float(np.clip(h + b, h_lo, h_hi)), y)
             for a in ((-DISTANCE_STEP_MM / 2, 0.0, DISTANCE_STEP_MM / 2) if len(gaps) > 1 else (0.0,))
             for b in (-dh, 0.0, dh)]
     (g2, h2, y2), s2 = best(fine)
