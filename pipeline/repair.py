@@ -16,11 +16,12 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Callable
 
 import numpy as np
 import trimesh
+from scipy.spatial.transform import Rotation
 
 from .paths import Paths
 from .raster import RasterConfig, face_set_paths, floor_z
@@ -28,7 +29,7 @@ from .raster.passes import even_pitch_mm
 from .raster.regions import corner_components, find_regions, nozzle_clear, perpendicular_basis, sprayable_sides
 from .reach import Reach, reach
 from .retime import Trajectory, retime, verify
-from .robot.cell import CellConfig
+from .robot.cell import EULER, CellConfig
 from .simplify import RdpConfig, simplify
 from .simulate import (Coverage, GunConfig, PaintSurface, SimConfig, coverage_figures, paths_thickness,
                        simulate_paths, simulate_trajectory)
@@ -81,10 +82,10 @@ def uncovered_patches(surface: PaintSurface, coverage: Coverage) -> list[np.ndar
 
 
 def patch_directions(surface: PaintSurface, faces: np.ndarray, gun: GunConfig, floor_z_mm: float | None,
-                     raster: RasterConfig, min_visible: float) -> list[np.ndarray]:
-    """Unit spray directions (3,) from which the nozzle, at its stand-off, sees at least min_visible of the patch's
-    area, best first: least tilt from the patch's mean normal, then most area seen. Both sides of a two-sided
-    surface are tried."""
+                     raster: RasterConfig, min_visible: float) -> list[tuple[float, np.ndarray]]:
+    """(tilt deg, unit spray direction (3,)) from which the nozzle, at its stand-off, sees at least min_visible of the
+    patch's area, best first: least tilt from the patch's mean normal, then most area seen. Both sides of a
+    two-sided surface are tried."""
     area = surface.areas_mm2[faces]
     centre = surface.centroids_mm[faces]
     mean = (surface.normals[faces] * area[:, None]).sum(axis=0)
@@ -105,7 +106,17 @@ def patch_directions(surface: PaintSurface, faces: np.ndarray, gun: GunConfig, f
                 share = float(area[seen & facing].sum() / area.sum())
                 if share >= min_visible:
                     options.append((t, -share, len(options), d))
-    return [d for *_, d in sorted(options, key=lambda o: o[:3])]
+    return [(t, d) for t, _, _, d in sorted(options, key=lambda o: o[:3])]
+
+
+def round_directions(options: list[tuple[float, np.ndarray]], k: int) -> list[np.ndarray]:
+    """The directions a patch tries in its k-th round (k = 0, 1, ...): the k-th best of each tilt, least tilt first,
+    so that a patch whose nearly square directions the robot cannot use (a compartment's floor, where the gun must
+    lean out of the opening) has a steeper one on offer in the same round."""
+    by_tilt: dict[float, list[np.ndarray]] = {}
+    for t, d in options:
+        by_tilt.setdefault(t, []).append(d)
+    return [ds[k] for _, ds in sorted(by_tilt.items()) if len(ds) > k]
 
 
 def patch_paths(surface: PaintSurface, faces: np.ndarray, direction: np.ndarray, gun: GunConfig, spacing_mm: float,
@@ -136,16 +147,26 @@ def concat_paths(*parts: Paths) -> Paths:
 
 
 Painter = Callable[[Paths], tuple[Paths, np.ndarray]]  # candidate paths -> (paths kept, thickness (F,) they lay)
+Screen = Callable[[list[list]], list[float]]  # candidate path lists -> the share of each the robot reaches
+
+
+def _pick(candidates: list[list], shares: list[float], slack: float = 0.05) -> int:
+    """The candidate to paint: the first (least tilted) whose share is within slack of the best."""
+    best = max(shares)
+    return next(i for i, s in enumerate(shares) if s >= best - slack and candidates[i])
 
 
 def repair_rounds(surface: PaintSurface, coverage: Coverage, paint: Painter, sim: SimConfig, gun: GunConfig,
-                  config: RepairConfig = RepairConfig(), raster: RasterConfig = RasterConfig()):
+                  config: RepairConfig = RepairConfig(), raster: RasterConfig = RasterConfig(),
+                  screen: Screen | None = None):
     """The repair loop over any way of painting candidate paths (through the cell, or as untimed poses).
 
-    Returns (added: [Paths kept per round], coverage after the rounds, rounds log, exhausted (F,) bool: faces whose
-    patch had no direction left)."""
+    Each round a patch has a few candidate rasters (one per tilt, round_directions); `screen` says which the robot
+    reaches best (without one, the least tilted is painted). Returns (added: [Paths kept per round], coverage after
+    the rounds, rounds log, exhausted (F,) bool: faces whose patch had no direction left)."""
     fz = floor_z(surface, sim.floor)
-    tries = np.zeros(surface.n_faces, int)  # directions already tried for the patch holding each face
+    tries = np.zeros(surface.n_faces, int)  # rounds already tried for the patch holding each face
+    resorted = np.zeros(surface.n_faces, bool)  # the patch had its per-face last resort
     exhausted = np.zeros(surface.n_faces, bool)
     thickness = coverage.thickness_um.copy()
     current = coverage
@@ -154,28 +175,38 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, paint: Painter, sim
     for r in range(config.rounds):
         if current.absolute_coverage >= config.target:
             break
-        pieces, n_patches = [], 0
+        offers, n_paths = [], 0  # per patch: its candidate path lists
         for faces in uncovered_patches(surface, current):
-            if len(pieces) >= config.max_paths:
+            if n_paths >= config.max_paths:
                 break
             if exhausted[faces].all():
                 continue
-            options = patch_directions(surface, faces, gun, fz, raster, config.min_visible) + [None]
             k = int(tries[faces].max())
-            if k >= len(options):
+            directions = round_directions(patch_directions(surface, faces, gun, fz, raster, config.min_visible), k)
+            if directions:
+                candidates = [patch_paths(surface, faces, d, gun, sim.pose_spacing_mm, fz, raster) for d in directions]
+            elif not resorted[faces].any():  # no single direction left: one per face, once
+                resorted[faces] = True
+                candidates = [patch_paths_per_face(surface, faces, gun, sim.pose_spacing_mm, fz, raster)]
+            else:
                 exhausted[faces] = True
                 continue
             tries[faces] = k + 1
-            if options[k] is None:  # no single direction left: one per face
-                new = patch_paths_per_face(surface, faces, gun, sim.pose_spacing_mm, fz, raster)
-            else:
-                new = patch_paths(surface, faces, options[k], gun, sim.pose_spacing_mm, fz, raster)
-            pieces += new[:config.max_paths - len(pieces)]
-            n_patches += bool(new)
-        if not pieces:
+            candidates = [c[:config.max_paths - n_paths] for c in candidates]
+            if any(candidates):
+                offers.append(candidates)
+                n_paths += max(len(c) for c in candidates)
+        if not offers:
             break
+        flat = [c for candidates in offers for c in candidates]
+        shares = screen(flat) if screen is not None else [1.0] * len(flat)
+        pieces, at = [], 0
+        for candidates in offers:
+            pieces += candidates[_pick(candidates, shares[at:at + len(candidates)])]
+            at += len(candidates)
         kept, laid = paint(Paths.from_list(pieces))
-        rounds.append({"round": r + 1, "patches": n_patches, "paths_tried": len(pieces), "paths_kept": kept.n_paths})
+        rounds.append({"round": r + 1, "patches": len(offers), "candidates": len(flat), "paths_tried": len(pieces),
+                       "paths_kept": kept.n_paths})
         if kept.n_paths == 0:
             continue
         trial = coverage_figures(surface, thickness + laid, sim)
@@ -194,14 +225,50 @@ def poses_painter(surface: PaintSurface, sim: SimConfig) -> Painter:
     return lambda candidates: (candidates, paths_thickness(surface, candidates, sim)[0])
 
 
+def placed_cell(cell: CellConfig, bounds: np.ndarray, reached: Reach) -> CellConfig:
+    """The cell with the part fixed where the plan's reach placed it: repair paths are reached as the program that
+    includes them will be (and the placement search is not rerun)."""
+    if cell.placement == "fixed":
+        return cell
+    T = cell.placed_part_pose(bounds, reached.placement)
+    angles = Rotation.from_matrix(T[:3, :3]).as_euler(EULER, degrees=True)
+    return replace(cell, placement="fixed", part_position_mm=tuple(float(x) for x in T[:3, 3]),
+                   part_rotation_deg=tuple(float(x) for x in angles))
+
+
+def motion_share(got: Reach, path: int) -> float:
+    """Share of a path's densified motion (its poses and the samples between them) the robot reaches: after RDP a
+    pass keeps few poses, and the gun can hit the part between reachable ones."""
+    return float(got.dense_reachable[got.dense_path_ids == path].mean())
+
+
+def cell_screen(mesh: trimesh.Trimesh, cell: CellConfig, bounds: np.ndarray, rdp: RdpConfig,
+                coarse: float = 4.0) -> Screen:
+    """Screen candidates through the cell: all of them simplified and reached in one call, on a densification grid
+    `coarse` times the cell's (a cheap look; the candidates painted are reached at the cell's own grid)."""
+    quick = replace(cell, motion=replace(cell.motion, grid_mm=coarse * cell.motion.grid_mm))
+
+    def screen(candidates: list[list]) -> list[float]:
+        flat = [p for c in candidates for p in c]
+        if not flat:
+            return [0.0] * len(candidates)
+        got = reach(simplify(Paths.from_list(flat), rdp), quick, bounds, mesh)
+        shares, at = [], 0
+        for c in candidates:
+            shares.append(float(np.mean([motion_share(got, i) for i in range(at, at + len(c))])) if c else 0.0)
+            at += len(c)
+        return shares
+    return screen
+
+
 def cell_painter(surface: PaintSurface, mesh: trimesh.Trimesh, cell: CellConfig, bounds: np.ndarray,
                  sim: SimConfig, rdp: RdpConfig, min_reachable: float) -> Painter:
     """Paint candidates through the cell: simplified, reached (paths the robot reaches for less than min_reachable of
-    their poses dropped), retimed and simulated."""
+    their motion dropped), retimed and simulated."""
     def paint(candidates: Paths) -> tuple[Paths, np.ndarray]:
         simple = simplify(candidates, rdp)
         got = reach(simple, cell, bounds, mesh)
-        share = [got.reachable[got.path_slice(i)].mean() for i in range(simple.n_paths)]
+        share = [motion_share(got, i) for i in range(simple.n_paths)]
         kept = Paths.from_list([p for p, f in zip(simple, share) if f >= min_reachable])
         if kept.n_paths == 0:
             return kept, np.zeros(surface.n_faces)
@@ -231,13 +298,17 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
     trajectory, problems and coverage on `surface` (simulated with sim and `gun`), for the cell with the part's
     bounds (2, 3). Repair paths are simplified with rdp like any plan. The plan plus the repair paths is reached,
     retimed and simulated once more as one program; without repair paths the plan comes back as it was."""
-    painter = cell_painter(surface, mesh, cell, bounds, sim, rdp, config.min_reachable)
+    placed = placed_cell(cell, bounds, reached)
+    painter = cell_painter(surface, mesh, placed, bounds, sim, rdp, config.min_reachable)
     start = time.perf_counter()
-    added, _, rounds, exhausted = repair_rounds(surface, coverage, painter, sim, gun, config, raster)
+    added, _, rounds, exhausted = repair_rounds(surface, coverage, painter, sim, gun, config, raster,
+                                                cell_screen(mesh, placed, bounds, rdp))
     seconds = {"rounds": round(time.perf_counter() - start, 2)}
     if added:
         paths = concat_paths(paths, *added)
-        reached = reach(paths, cell, bounds, mesh)
+        # the plan's placement kept (its search and reachable share reported as they were)
+        reached = replace(reach(paths, placed, bounds, mesh), placement=reached.placement,
+                          placement_share=reached.placement_share)
         trajectory = retime(paths, reached, cell, mesh)
         problems = tuple(trajectory.problems) + tuple(verify(trajectory, cell))
         final = simulate_trajectory(surface, trajectory.positions_mm, trajectory.approach, trajectory.time_s,

@@ -27,6 +27,13 @@ def an_open_shelf():
     return solid([outer], cavities)
 
 
+def a_tall_shelf():
+    """An open-front shelf 600 x 400 x 900 mm of 20 mm boards, open towards -y, three compartments 273 mm high."""
+    t, h = 20.0, (900 - 4 * 20.0) / 3
+    cavities = [box([-300 + t, -210, t + k * (h + t)], [300 - t, 200 - t, t + k * (h + t) + h]) for k in range(3)]
+    return solid([box([-300, -200, 0], [300, 200, 900])], cavities)
+
+
 def a_bent_bracket():
     """A bent sheet-metal bracket: 3 mm sheet, a 300 x 200 base, a 250 mm web up one side, a 80 mm lip."""
     t = 3.0
@@ -38,12 +45,13 @@ def a_pocket_part():
     return solid([box([-250, -200, 0], [250, 200, 150])], [box([-125, -55, 50], [125, 55, 151])])
 
 
-PARTS = {"box": a_box, "frame": a_frame, "open_shelf": an_open_shelf, "bent_bracket": a_bent_bracket,
-         "pocket_part": a_pocket_part}
+PARTS = {"box": a_box, "frame": a_frame, "open_shelf": an_open_shelf, "tall_shelf": a_tall_shelf,
+         "bent_bracket": a_bent_bracket, "pocket_part": a_pocket_part}
 
 
-# Through the default cell (its robot cannot reach deep into the open shelf's compartments: see bench_raster.py)
-CELL_PARTS = ("box", "frame", "bent_bracket", "pocket_part")
+# Through the default cell: the shelves' compartment floors need the gun leaning out of the opening (repair screens
+# one direction per tilt through the robot)
+CELL_PARTS = tuple(PARTS)
 
 
 @pytest.fixture(scope="module")

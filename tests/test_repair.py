@@ -36,9 +36,11 @@ def test_uncovered_faces_form_one_patch_per_connected_area():
 def test_a_patch_is_sprayed_from_where_the_nozzle_sees_it():
     surface = PaintSurface(a_box(), SIM)
     top = np.flatnonzero(surface.normals[:, 2] > 0.9)
-    directions = patch_directions(surface, top, SIM.gun, 0.0, RasterConfig(), 0.5)
-    np.testing.assert_allclose(directions[0], [0.0, 0.0, -1.0], atol=1e-9)  # straight down first
-    assert all(d[2] < 0 for d in directions)  # never from below the top face
+    options = patch_directions(surface, top, SIM.gun, 0.0, RasterConfig(), 0.5)
+    assert options[0][0] == 0.0
+    np.testing.assert_allclose(options[0][1], [0.0, 0.0, -1.0], atol=1e-9)  # straight down first
+    assert all(d[2] < 0 for _, d in options)  # never from below the top face
+    assert [t for t, _ in options] == sorted(t for t, _ in options)
 
 
 @pytest.mark.parametrize("make", [a_box, a_frame, a_pocket_part], ids=["box", "frame", "pocket_part"])
