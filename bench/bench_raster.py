@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import signal
 import statistics
 import subprocess
 import sys
@@ -159,31 +161,64 @@ def realparts_poses(args):
               f"{log['patches_left']['area_mm2']:.0f} | |", flush=True)
 
 
+def _part_row(f: Path, out: Path, seconds: float) -> str:
+    """One table row of a part run by `ocmg run` into `out`: size, coverage before/after repair, paths (added),
+    unreachable poses, area left, stage seconds, and why coverage stays below 95 % where the summary says."""
+    from ocmg.ingest import IngestError, ingest
+
+    try:
+        size = "x".join(str(int(round(x))) for x in ingest(f).mesh.extents)
+    except (IngestError, AttributeError) as err:
+        size = f"({str(err)[:40]})"
+    manifest = json.loads((out / "manifest.json").read_text())
+    p = manifest["parts"][0]
+    if p["status"] != "done":
+        return f"| {f.name} | {size} | {p['status']} | | | | | | {seconds:.0f} | {p['message'][:120]} |"
+    s = json.loads((out / p["folder"] / "summary.json").read_text())
+    r = s.get("repair") or {}
+    sec = s["seconds"]
+    before = "-" if s["coverage"] is None else f"{r.get('coverage_before', s['coverage']):.4f}"
+    after = "-" if s["coverage"] is None else f"{s['coverage']:.4f}"
+    note = "; ".join(x for x in s["problems"] if x.startswith("coverage not simulated"))[:120]
+    left = (r.get("patches_left") or {}).get("area_mm2", "-")
+    return (f"| {f.name} | {size} | done | {before} | {after} | {s['n_paths']} ({r.get('paths_added', 0)}) | "
+            f"{s['unreachable_poses']} | {left} | {seconds:.0f} (plan {sec.get('plan', 0):.0f}, reach "
+            f"{sec.get('reach', 0):.0f}, retime {sec.get('retime', 0):.0f}, repair {sec.get('repair', 0):.0f}) | "
+            f"{note} |")
+
+
 def realparts(args):
+    """`ocmg run --planner raster` (repair on) on every real part file, one part per run so that each row prints
+    as soon as its part is done; outputs in --out/<file stem>/."""
     if args.poses:
         return realparts_poses(args)
+    from ocmg.ingest import find_part_files
+
     out = Path(args.out or tempfile.mkdtemp(prefix="ocmg_bench_real_"))
-    cmd = [sys.executable, "-m", "ocmg", "run", args.dir, "--planner", "raster", "--out", str(out), "--force"]
-    t = time.perf_counter()
-    subprocess.run(cmd, capture_output=True, text=True)
-    print(f"ocmg run --planner raster on {args.dir}: {time.perf_counter() - t:.0f} s; outputs in {out}")
-    manifest = json.loads((out / "manifest.json").read_text())
-    print("| part | status | paths (added) | coverage before -> after repair | unreachable poses | left uncovered "
-          "mm^2 | plan s | repair s | note |")
-    print("|---|---|---|---|---|---|---|---|---|")
-    for p in manifest["parts"]:
-        if p["status"] != "done":
-            print(f"| {p['part']} | {p['status']} | | | | | | | {p['message'][:120]} |")
+    print(f"ocmg run --planner raster per part file of {args.dir}; outputs in {out}")
+    print("| part | size mm | status | coverage before repair | after repair | paths (added) | unreachable poses | "
+          "left uncovered mm^2 | seconds | note |")
+    print("|---|---|---|---|---|---|---|---|---|---|", flush=True)
+    files = [f for f in find_part_files([Path(args.dir)]) if not args.only or any(k in f.name for k in args.only)]
+    for f in files:
+        part_out = out / f.stem
+        cmd = [sys.executable, "-m", "ocmg", "run", str(f), "--planner", "raster", "--out", str(part_out), "--force"]
+        t = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                start_new_session=True)  # its own process group: a timeout ends its workers too
+        try:
+            stdout, stderr = proc.communicate(timeout=args.part_timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+            print(f"| {f.name} | | timed out | | | | | | > {args.part_timeout:.0f} | |", flush=True)
             continue
-        s = json.loads((out / p["folder"] / "summary.json").read_text())
-        r = s.get("repair") or {}
-        sec = s["seconds"]
-        cov = "-" if s["coverage"] is None else \
-            f"{r.get('coverage_before', s['coverage']):.4f} -> {s['coverage']:.4f}"
-        note = "; ".join(x for x in s["problems"] if x.startswith("coverage not simulated"))[:120]
-        print(f"| {p['part']} | done | {s['n_paths']} ({r.get('paths_added', 0)}) | {cov} | "
-              f"{s['unreachable_poses']} | {(r.get('patches_left') or {}).get('area_mm2', '-')} | "
-              f"{sec.get('plan', 0):.1f} | {sec.get('repair', 0):.1f} | {note} |")
+        seconds = time.perf_counter() - t
+        if not (part_out / "manifest.json").is_file():
+            print(f"| {f.name} | | exit {proc.returncode} | | | | | | {seconds:.0f} | "
+                  f"{(stderr or stdout).strip()[-120:]} |", flush=True)
+            continue
+        print(_part_row(f, part_out, seconds), flush=True)
 
 
 def main():
@@ -196,6 +231,8 @@ def main():
     ap.add_argument("--cell", action="store_true", help="also through the default cell (reach, retime, simulate)")
     ap.add_argument("--poses", action="store_true", help="realparts: untimed poses alone, no robot (fast)")
     ap.add_argument("--out", help="folder for generated data and outputs (default: a temporary one)")
+    ap.add_argument("--only", nargs="*", help="realparts: only files whose name contains one of these")
+    ap.add_argument("--part-timeout", type=float, default=1800, help="realparts: seconds per part (default 1800)")
     args = ap.parse_args()
     {"timing": timing, "synthetic": synthetic, "eval": evaluation, "realparts": realparts}[args.what](args)
 
