@@ -82,14 +82,15 @@ def test_sparse_poses_are_checked_between_them():
 def test_wrist_joint_winding_past_its_limit_unwinds_once():
     """J6 (+-400 deg on the IRB 52) turning steadily through 900 deg: it starts low enough to use the whole range,
     runs continuously to its limit, unwinds by 360 once, and goes on."""
-    from ocmg.reach import _unwrap_path, wrapping_joints
+    from ocmg.reach.pieces import unwrap_path
+    from ocmg.reach.states import wrapping_joints
 
     cell = default_cell()
     turn = np.arange(0.0, 900.0, 10.0)
     joints = np.zeros((len(turn), 6))
     joints[:, 4] = 30.0
     joints[:, 5] = (turn + 180.0) % 360.0 - 180.0                      # what IK reports: angles in [-180, 180)
-    out = _unwrap_path(joints, np.ones(len(turn), bool), cell.robot.limits_deg, wrapping_joints(cell))
+    out = unwrap_path(joints, np.ones(len(turn), bool), cell.robot.limits_deg, wrapping_joints(cell))
     steps = np.diff(out[:, 5])
     assert np.count_nonzero(np.abs(steps) > 30.0) == 1                 # exactly one unwind
     assert (out[:, 5] <= 400.0).all() and (out[:, 5] >= -400.0).all()

@@ -40,17 +40,20 @@ class _Move:
 
 def _order(rch: Reach, cell: CellConfig) -> list:
     """Pieces grouped by presentation (ascending), nearest first within each group."""
-    out = []
-    pres = sorted({pc.presentation for pc in rch.pieces if len(pc.dense) >= 2})
+    painted = [pc for pc in rch.pieces if len(pc.dense) >= 2]
+    if not painted:
+        return []
+    ends = cell.tcp_poses(np.concatenate([[pc.joints_deg[0], pc.joints_deg[-1]] for pc in painted]),
+                          np.concatenate([[pc.track_mm[0], pc.track_mm[-1]] for pc in painted]))[:, :3, 3]
+    starts, stops = ends[0::2], ends[1::2]
     here = cell.tcp_poses(np.asarray(cell.home_deg, float))[0, :3, 3]
-    for p in pres:
-        todo = [pc for pc in rch.pieces if pc.presentation == p and len(pc.dense) >= 2]
+    out = []
+    for p in sorted({pc.presentation for pc in painted}):
+        todo = [i for i, pc in enumerate(painted) if pc.presentation == p]
         while todo:
-            starts = np.stack([cell.tcp_poses(pc.joints_deg[0], pc.track_mm[:1])[0, :3, 3] for pc in todo])
-            k = int(np.argmin(np.linalg.norm(starts - here, axis=1)))
-            pc = todo.pop(k)
-            out.append(pc)
-            here = cell.tcp_poses(pc.joints_deg[-1], pc.track_mm[-1:])[0, :3, 3]
+            k = todo.pop(int(np.argmin(np.linalg.norm(starts[todo] - here, axis=1))))
+            out.append(painted[k])
+            here = stops[k]
     return out
 
 
@@ -129,7 +132,7 @@ def _sample(cell: CellConfig, rch: Reach, moves: list[_Move], clear: Clearance, 
             fn, duration, u_at = hold(cell, mv.joints_deg[0], float(mv.track_mm[0])), mv.wait_s, None
             pending_change = True
         else:
-            fn, duration, u_at = time_move(cell, mv.joints_deg, mv.track_mm, mv.speed_mm_s)
+            fn, duration, u_at = time_move(cell, mv.joints_deg, mv.track_mm, mv.speed_mm_s, optimal=mv.kind == "paint")
         if duration <= 0.0 and chunks:
             continue                             # nothing moves; a pending presentation flag goes to the next sample
         n = max(1, int(np.ceil(duration / dt)))

@@ -1,8 +1,9 @@
-"""Timing with toppra: one rest-to-rest move at a time, on a path of [6 joints, (track), TCP x, y, z, arc length u]
+"""Timing: one rest-to-rest move at a time. Painting moves with toppra, on a path of [6 joints, (track), TCP x, y, z, arc length u]
 (robot-cell reference section 4): velocity limits on the joints (and the track) and on u (the TCP speed cap: paint,
 approach or air speed; the u bound is scaled per gridpoint so that the cap holds exactly there), acceleration limits
 on the joints (the track) and on x, y, z (Cartesian acceleration, per axis of the cell frame), gridpoints every
-grid_mm / 2 and every half degree of joint motion, refined where a limit is exceeded between gridpoints.
+grid_mm / 2 and every half degree of joint motion, refined where a limit is exceeded between gridpoints. Approach,
+retract and air moves with a vectorised profile under the same limits (_profile), each limit held on its own.
 """
 from __future__ import annotations
 
@@ -25,6 +26,8 @@ logging.getLogger("toppra").setLevel(logging.ERROR)
 GRID_DENSITY = 2
 GRID_JOINT_DEG = 0.5
 REFINE_ROUNDS = 3
+PROFILE_MARGIN = 0.97      # _profile's limits hold at gridpoints; this keeps them between gridpoints too
+CURVATURE_SHARES = (0.1, 0.3, 0.5, 0.7, 0.9)   # _profile: shares of an acceleration limit left to the curvature
 
 
 def hold(cell: CellConfig, q_deg: np.ndarray, track_mm: float = 0.0):
@@ -79,56 +82,125 @@ def _overshoot(path, data, vel: np.ndarray, acc: np.ndarray, cap_m_s: float) -> 
     return (worst > 1.01).reshape(-1, len(frac)).any(1)
 
 
-def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, speed_mm_s: float):
-    """toppra on one rest-to-rest move (joints (m, 6) deg, track positions (m,) mm). Returns a function
+class _Move:
+    """One move as a path for timing: the spline of [6 joints, TCP x, y, z, arc length u, (track)] over the path
+    parameter s, its limits per channel and the TCP cap."""
+
+    def __init__(self, cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, speed_mm_s: float):
+        self.with_track = cell.track is not None
+        self.fixed_track = float(track_mm[0])
+        xyz = cell.tcp_poses(joints_deg, track_mm)[:, :3, 3] / 1000.0                   # m, cell frame
+        q = np.radians(joints_deg)
+        ds = np.hypot(np.linalg.norm(np.diff(xyz, axis=0), axis=1), 0.05 * np.linalg.norm(np.diff(q, axis=0), axis=1))
+        if self.with_track:
+            ds = np.hypot(ds, np.diff(track_mm) / 1000.0)
+        keep = np.r_[True, ds > 1e-7]
+        self.still = keep.sum() < 2
+        if self.still:
+            return
+        q, xyz, tr = q[keep], xyz[keep], np.asarray(track_mm, float)[keep] / 1000.0
+        s = np.r_[0.0, np.cumsum(ds[keep[1:]])]
+        # Arc length u of the TCP spline, integrated on 8 sub-steps per interval.
+        fine = np.r_[(s[:-1, None] + np.diff(s)[:, None] * np.arange(8) / 8).ravel(), s[-1]]
+        du = np.linalg.norm(np.diff(CubicSpline(s, xyz)(fine), axis=0), axis=1)
+        u = np.r_[0.0, np.cumsum(du)][::8]
+        channels = [q, xyz, u[:, None]] + ([tr[:, None]] if self.with_track else [])
+        self.s = s
+        self.path = ta.SplineInterpolator(s, np.concatenate(channels, axis=1))
+        big = 1e3
+        self.vel = np.concatenate([np.radians(np.asarray(cell.robot.velocity_deg_s)), [big] * 4,
+                                   [cell.track.velocity_mm_s / 1000.0] if self.with_track else []])
+        self.acc = np.concatenate([np.radians(np.asarray(cell.robot.acceleration_deg_s2)),
+                                   [cell.motion.cartesian_accel_mm_s2 / 1000.0] * 3, [big],
+                                   [cell.track.acceleration_mm_s2 / 1000.0] if self.with_track else []])
+        self.cap = speed_mm_s / 1000.0
+        self.u_given = u[np.cumsum(keep) - 1]
+        per_knot = np.maximum(np.ceil(np.diff(s) * 1000.0 * GRID_DENSITY / cell.motion.grid_mm),
+                              np.ceil(np.degrees(np.abs(np.diff(q, axis=0)).max(1)) / GRID_JOINT_DEG)).astype(int)
+        self.grid = _subdivide(s, np.maximum(per_knot, 1))
+
+    def sampler(self, channels_of_t, duration: float):
+        """t -> (joints_deg, track_mm, tcp_cell_mm, speed_mm_s, u_m), given t -> the channels and their rates."""
+        def sample(t):
+            t = np.clip(t, 0.0, duration)
+            pos, rate = channels_of_t(t)
+            track = pos[:, 10] * 1000.0 if self.with_track else np.full(len(t), self.fixed_track)
+            return (np.degrees(pos[:, :6]), track, pos[:, 6:9] * 1000.0,
+                    np.linalg.norm(rate[:, 6:9], axis=1) * 1000.0, pos[:, 9])
+        return sample
+
+
+def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, speed_mm_s: float,
+              optimal: bool = True):
+    """Time one rest-to-rest move (joints (m, 6) deg, track positions (m,) mm). Returns a function
     t -> (joints_deg, track_mm, tcp_cell_mm, speed_mm_s, u_m), the duration (s) and u_m (m,), the TCP arc length (m)
     at each given sample (to find where a stretch of the move starts and ends). The path parameter s grows smoothly
     with the TCP travel (m) and the joint travel (0.05 m per radian), so that every sample advances it and it has no
-    kinks (a kink would be a corner for the spline). Gridpoints: GRID_DENSITY per grid_mm, more where joints turn
-    fast (at least one per GRID_JOINT_DEG), and more again where a limit is exceeded between gridpoints."""
-    with_track = cell.track is not None
-    xyz = cell.tcp_poses(joints_deg, track_mm)[:, :3, 3] / 1000.0                   # m, cell frame
-    q = np.radians(joints_deg)
-    ds = np.hypot(np.linalg.norm(np.diff(xyz, axis=0), axis=1), 0.05 * np.linalg.norm(np.diff(q, axis=0), axis=1))
-    if with_track:
-        ds = np.hypot(ds, np.diff(track_mm) / 1000.0)
-    keep = np.r_[True, ds > 1e-7]
-    if keep.sum() < 2:
+    kinks (a kink would be a corner for the spline).
+
+    optimal: toppra's time-optimal profile (painting moves: the TCP holds the cap wherever the joints allow), on
+    gridpoints GRID_DENSITY per grid_mm, more where joints turn fast (at least one per GRID_JOINT_DEG), and more
+    again where a limit is exceeded between gridpoints. Otherwise _profile on the same gridpoints (approach,
+    retract, air moves: a little slower than optimal where acceleration binds, at a fraction of a toppra solve).""" 
+    mv = _Move(cell, joints_deg, track_mm, speed_mm_s)
+    if mv.still:
         return hold(cell, joints_deg[0], float(track_mm[0])), 0.0, np.zeros(len(joints_deg))
-    q, xyz, tr = q[keep], xyz[keep], np.asarray(track_mm, float)[keep] / 1000.0
-    s = np.r_[0.0, np.cumsum(ds[keep[1:]])]
-    # Arc length u of the TCP spline, integrated on 8 sub-steps per interval.
-    fine = np.r_[(s[:-1, None] + np.diff(s)[:, None] * np.arange(8) / 8).ravel(), s[-1]]
-    du = np.linalg.norm(np.diff(CubicSpline(s, xyz)(fine), axis=0), axis=1)
-    u = np.r_[0.0, np.cumsum(du)][::8]
-    channels = [q, xyz, u[:, None]] + ([tr[:, None]] if with_track else [])
-    path = ta.SplineInterpolator(s, np.concatenate(channels, axis=1))
-    big = 1e3
-    vel = np.concatenate([np.radians(np.asarray(cell.robot.velocity_deg_s)), [big] * 4,
-                          [cell.track.velocity_mm_s / 1000.0] if with_track else []])
-    acc = np.concatenate([np.radians(np.asarray(cell.robot.acceleration_deg_s2)),
-                          [cell.motion.cartesian_accel_mm_s2 / 1000.0] * 3, [big],
-                          [cell.track.acceleration_mm_s2 / 1000.0] if with_track else []])
-    cap = speed_mm_s / 1000.0
-    per_knot = np.maximum(np.ceil(np.diff(s) * 1000.0 * GRID_DENSITY / cell.motion.grid_mm),
-                          np.ceil(np.degrees(np.abs(np.diff(q, axis=0)).max(1)) / GRID_JOINT_DEG)).astype(int)
-    grid = _subdivide(s, np.maximum(per_knot, 1))
+    if not optimal:
+        return _profile(mv)
+    grid = mv.grid
     for attempt in range(REFINE_ROUNDS + 1):
-        algo, traj = _toppra(path, grid, vel, acc, cap)
+        algo, traj = _toppra(mv.path, grid, mv.vel, mv.acc, mv.cap)
         if traj is None:
-            raise RuntimeError(f"toppra found no feasible timing for a {s[-1] * 1000:.0f} mm move")
-        over = _overshoot(path, algo.problem_data, vel, acc, cap)
+            raise RuntimeError(f"toppra found no feasible timing for a {mv.s[-1] * 1000:.0f} mm move")
+        over = _overshoot(mv.path, algo.problem_data, mv.vel, mv.acc, mv.cap)
         if not over.any() or attempt == REFINE_ROUNDS:
             break
         grid = _subdivide(grid, np.where(over, 4, 1))
-    u_given = u[np.cumsum(keep) - 1]
-    fixed_track = float(track_mm[0])
+    duration = float(traj.duration)
+    return mv.sampler(lambda t: (traj(t), traj(t, 1)), duration), duration, mv.u_given
 
-    def sample(t):
-        t = np.clip(t, 0.0, traj.duration)
-        pos, vel_ = traj(t), traj(t, 1)
-        track = pos[:, 10] * 1000.0 if with_track else np.full(len(t), fixed_track)
-        return (np.degrees(pos[:, :6]), track, pos[:, 6:9] * 1000.0, np.linalg.norm(vel_[:, 6:9], axis=1) * 1000.0,
-                pos[:, 9])
 
-    return sample, float(traj.duration), u_given
+def _profile(mv: _Move):
+    """A rest-to-rest profile under limits that each hold on their own (vectorised, no LP): at every gridpoint the
+    speed keeps every velocity within its limit and the TCP within its cap while using at most a share of each
+    acceleration limit on the path's curvature, and the acceleration along the path uses the rest; the fastest
+    speed profile under both follows from one forward and one backward pass (running minima), constant acceleration
+    between gridpoints as in toppra's ParametrizeConstAccel. The fastest over CURVATURE_SHARES is kept."""
+    g = mv.grid
+    d1, d2 = mv.path(g, 1), np.abs(mv.path(g, 2))
+    tcp = np.linalg.norm(d1[:, 6:9], axis=1)
+    d1 = np.abs(d1)
+    axes = np.r_[0:6, 10:d1.shape[1]]                                         # joints and the track
+    acc_axes = np.r_[0:9, 10:d1.shape[1]]                                     # all but u
+    step = np.diff(g)
+    best = None
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sd_vel = np.minimum((mv.vel[axes] / d1[:, axes]).min(1), mv.cap / tcp)
+        for share in CURVATURE_SHARES:
+            sd_curv = np.sqrt(share * mv.acc[acc_axes] / d2[:, acc_axes]).min(1)
+            x_max = (PROFILE_MARGIN * np.minimum(sd_vel, sd_curv)) ** 2        # (G,) bound on (ds/dt)^2
+            room = mv.acc[acc_axes] - d2[:, acc_axes] * x_max[:, None]       # >= (1 - share) of each limit
+            a_max = PROFILE_MARGIN * np.nan_to_num(room / d1[:, acc_axes], nan=np.inf).min(1)
+            x_max[[0, -1]] = 0.0
+            gain = 2 * np.minimum(a_max[:-1], a_max[1:]) * step               # most x can grow per interval
+            up = np.r_[0.0, np.cumsum(gain)]
+            fwd = up + np.minimum.accumulate(x_max - up)
+            down = np.r_[0.0, np.cumsum(gain[::-1])]
+            bwd = (down + np.minimum.accumulate(x_max[::-1] - down))[::-1]
+            x = np.maximum(np.minimum(fwd, bwd), 0.0)
+            sd = np.sqrt(x)
+            t_grid = np.r_[0.0, np.cumsum(2 * step / np.maximum(sd[:-1] + sd[1:], 1e-12))]
+            if best is None or t_grid[-1] < best[0][-1]:
+                best = t_grid, x, sd
+    t_grid, x, sd = best
+    sdd = (x[1:] - x[:-1]) / (2 * step)
+    duration = float(t_grid[-1])
+
+    def channels(t):
+        i = np.clip(np.searchsorted(t_grid, t, side="right") - 1, 0, len(step) - 1)
+        tau = t - t_grid[i]
+        s = np.clip(g[i] + sd[i] * tau + 0.5 * sdd[i] * tau ** 2, g[0], g[-1])
+        rate = np.maximum(sd[i] + sdd[i] * tau, 0.0)
+        return mv.path(s), mv.path(s, 1) * rate[:, None]
+
+    return mv.sampler(channels, duration), duration, mv.u_given

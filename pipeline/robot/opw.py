@@ -19,17 +19,26 @@ from .model import RobotModel
 _ACOS_SLACK = 1e-10  # poses at full stretch round to |cos| = 1 + tiny; still reachable
 
 
+def _rotation(a: np.ndarray, axis: int) -> np.ndarray:
+    """(...) angles in rad -> (..., 3, 3) rotations about coordinate axis 1 (y) or 2 (z)."""
+    a = np.asarray(a, float)
+    c, s = np.cos(a), np.sin(a)
+    i, j = (2, 0) if axis == 1 else (0, 1)            # the plane turned: z -> x about y, x -> y about z
+    out = np.zeros(a.shape + (3, 3))
+    out[..., axis, axis] = 1.0
+    out[..., i, i] = out[..., j, j] = c
+    out[..., j, i] = s
+    out[..., i, j] = -s
+    return out
+
+
 def rot_z(a: np.ndarray) -> np.ndarray:
     """(...) angles in rad -> (..., 3, 3) rotations about z."""
-    c, s = np.cos(a), np.sin(a)
-    z, o = np.zeros_like(a), np.ones_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+    return _rotation(a, 2)
 
 
 def _rot_y(a: np.ndarray) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    z, o = np.zeros_like(a), np.ones_like(a)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+    return _rotation(a, 1)
 
 
 def forward(robot: RobotModel, joints_rad: np.ndarray) -> np.ndarray:

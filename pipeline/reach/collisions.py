@@ -1,0 +1,44 @@
+"""The robot body against the part at the states the programme chose (robot.body capsules)."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..robot.body import body_hits
+from ..robot.cell import CellConfig
+
+
+def base_to_part(cell: CellConfig, part_to_base: np.ndarray, track_mm: np.ndarray) -> np.ndarray:
+    """(Pp, D, 4, 4) robot base -> part frame per presentation and sample (the base shifted by the track)."""
+    inv = np.linalg.inv(part_to_base)
+    out = np.broadcast_to(inv[:, None], (*track_mm.shape, 4, 4)).copy()
+    if cell.track is not None:
+        out[..., :3, 3] += np.einsum("pij,j->pi", inv[:, :3, :3], cell.track.axis)[:, None] * track_mm[..., None]
+    return out
+
+
+def drop_colliding_states(cell: CellConfig, mesh, cands, valid, states, to_part, hit_link) -> np.ndarray:
+    """Check the robot body at the chosen state of every reachable sample; where it hits the part, test every valid
+    state of that sample and drop those that hit too (valid is changed in place; hit_link gets the first link hit
+    where no state is left). Returns (D,) bool: samples whose states changed under some presentation."""
+    n_pres, n_dense = valid.shape[:2]
+    affected = np.zeros(n_dense, bool)
+    f2n = cell.flange_to_nozzle()
+    for p in range(n_pres):
+        idx = np.flatnonzero(valid[p].any(-1))
+        if len(idx) == 0:
+            continue
+        q = cands[p, idx, states[p, idx]].astype(np.float64)
+        bad = idx[body_hits(cell.robot, f2n, mesh, q, to_part[p, idx]).any(1)]
+        if len(bad) == 0:
+            continue
+        affected[bad] = True
+        i, s = np.nonzero(valid[p, bad])
+        hits = body_hits(cell.robot, f2n, mesh, cands[p, bad[i], s].astype(np.float64), to_part[p, bad[i]])
+        valid[p, bad[i[hits.any(1)]], s[hits.any(1)]] = False
+        gone = bad[~valid[p, bad].any(-1)]
+        first = {}
+        for k in np.flatnonzero(hits.any(1)):
+            first.setdefault(int(bad[i[k]]), int(np.argmax(hits[k])))
+        for g in gone:
+            hit_link[p, g] = first.get(int(g), 0)
+    return affected

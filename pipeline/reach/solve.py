@@ -1,0 +1,169 @@
+"""reach(): every pose of a Paths value solved on the cell's robot and cut into pieces (see the package docstring)."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..paths import Paths
+from ..robot.body import LINKS, body_hits
+from ..robot.cell import CellConfig
+from ..robot.ik import candidates, reason_text
+from ..robot.opw import rot_z
+from ..robot.placement import choose_placement
+from .collisions import base_to_part, drop_colliding_states
+from .pieces import MAX_STEP_DEG, extend, presentation_plan, runs, smooth_piece, unwrap_path
+from .result import Piece, Reach
+from .samples import densify, reference_frames
+from .states import path_states, windows, wrapping_joints
+
+COLLISION = 9          # reason code: the robot body hits the part (robot.ik codes are 0..8)
+BELOW = 10             # reason code: the gun would be below the part's lowest point, inside its support
+COLLISION_ROUNDS = 4   # body check -> drop hitting states -> rerun the programme, at most this often
+RESOLVE_MARGIN = 30    # the rerun covers this many samples either side of the samples whose states were dropped
+
+
+def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = None, mesh=None) -> Reach:
+    """Solve every pose of `paths` (part frame) on the cell's robot, and the densified motion between them.
+
+    part_bounds_mm: (2, 3) part bounding box for the placement; default: the bounding box of the poses.
+    mesh: the part (trimesh, part frame, mm) for the robot-body check; None skips it.
+    """
+    n_poses = len(paths.path_ids)
+    bounds = (np.asarray(part_bounds_mm, float) if part_bounds_mm is not None else
+              np.stack([paths.positions_mm.min(0), paths.positions_mm.max(0)]) if n_poses else np.zeros((2, 3)))
+    n_paths = paths.n_paths
+    K = cell.reach.roll_samples
+    rolls = np.arange(K) * (2 * np.pi / K)
+    lim = cell.robot.limits_deg
+    wrap = wrapping_joints(cell)
+    home = np.asarray(cell.home_deg, float)
+    weights = 1.0 / np.radians(np.asarray(cell.robot.velocity_deg_s))     # joint steps counted in seconds
+
+    frames = reference_frames(paths) if n_poses else np.zeros((0, 3, 3))
+    d_pos, d_frames, d_src, d_is_pose = densify(np.asarray(paths.positions_mm, float), frames,
+                                                np.asarray(paths.path_ids), cell.motion.grid_mm)
+    d_path = np.asarray(paths.path_ids)[d_src]
+    n_dense = len(d_pos)
+    tcp_part = np.zeros((n_dense, 4, 4))
+    tcp_part[:, :3, :3], tcp_part[:, :3, 3], tcp_part[:, 3, 3] = d_frames, d_pos, 1.0
+    # A part standing on a turntable or fixture: a gun below its lowest point would be inside the support.
+    nozzle_z = d_pos[:, 2] - cell.tool.standoff_mm * d_frames[:, 2, 2]
+    below = np.zeros(n_dense, bool) if cell.hanging else nozzle_z < bounds[0, 2] - 1.0
+    placement, share = (choose_placement(cell, tcp_part[~below], d_path[~below], bounds)
+                        if cell.placement == "auto" else (None, 1.0))
+    part_to_base = cell.part_to_base(bounds, placement)
+    n_pres = len(part_to_base)
+
+    # TCP in the robot base frame per presentation, the track following the gun.
+    track = np.zeros((n_pres, n_dense))
+    tcp_robot = np.einsum("pij,njk->pnik", part_to_base, tcp_part)
+    if cell.track is not None:
+        for p in range(n_pres):
+            track[p] = cell.track.follow(tcp_robot[p, :, :3, 3], d_path, cell.motion.grid_mm)
+        tcp_robot[:, :, :3, 3] -= track[..., None] * cell.track.axis
+    cands, valid, reasons = candidates(cell.robot, cell.flange_to_tcp(), tcp_robot.reshape(-1, 4, 4), rolls,
+                                       cell.reach.wrist_singularity_deg)
+    n_states = cands.shape[1]
+    cands = cands.reshape(n_pres, n_dense, n_states, 6)
+    valid = valid.reshape(n_pres, n_dense, n_states)
+    reasons = reasons.reshape(n_pres, n_dense).copy()
+    valid[:, below] = False
+    reasons[:, below] = BELOW
+    by_path = [np.flatnonzero(d_path == path) for path in range(n_paths)]
+
+    def solve(todo_paths):
+        for path in todo_paths:
+            idx = by_path[path]
+            states[:, idx] = path_states(cands[:, idx], valid[:, idx], weights, wrap, lim, home)[0]
+
+    def resolve(affected):
+        """Rerun the programme on windows around the affected samples, the states just outside kept."""
+        for path in np.unique(d_path[affected]):
+            idx = by_path[path]
+            for a, b in windows(np.flatnonzero(affected[idx]), len(idx), RESOLVE_MARGIN):
+                w = idx[a:b]
+                v = valid[:, w].copy()
+                for k in ([0] if a > 0 else []) + ([len(w) - 1] if b < len(idx) else []):
+                    keep = states[:, w[k]]
+                    pinned = valid[np.arange(n_pres), w[k], keep]
+                    v[:, k] = False
+                    v[np.arange(n_pres), k, keep] = pinned
+                states[:, w] = path_states(cands[:, w], v, weights, wrap, lim, home)[0]
+
+    states = np.zeros((n_pres, n_dense), int)
+    solve(range(n_paths))
+    hit_link = np.full((n_pres, n_dense), -1, np.int8)
+    if mesh is not None and n_dense:
+        to_part = base_to_part(cell, part_to_base, track)                      # (Pp, D, 4, 4)
+        for _ in range(COLLISION_ROUNDS):    # the rerun may pick states not checked yet: check again
+            affected = drop_colliding_states(cell, mesh, cands, valid, states, to_part, hit_link)
+            if not affected.any():
+                break
+            resolve(affected)
+    ok = valid.any(-1)                                                           # (Pp, D)
+    reasons[(~ok) & (hit_link >= 0)] = COLLISION
+
+    reachable_counts = np.zeros((n_paths, n_pres), int)
+    assigned = np.zeros(n_dense, int)
+    pieces: list[Piece] = []
+    broken_moves = []
+    overlap = max(0, int(round(cell.motion.overlap_mm / 2 / cell.motion.grid_mm)))
+    for path in range(n_paths):
+        idx = by_path[path]
+        reachable_counts[path] = ok[:, idx[d_is_pose[idx]]].sum(1)
+        assigned[idx] = presentation_plan(ok[:, idx])
+        pose0 = int(np.flatnonzero(paths.path_ids == path)[0])
+        for p, a, b, cut_before, cut_after in runs(assigned[idx], ok[:, idx]):
+            a = extend(a, -1, overlap if cut_before else 0, ok[p, idx], cands[p, idx], states[p, idx])
+            b = extend(b, +1, overlap if cut_after else 0, ok[p, idx], cands[p, idx], states[p, idx])
+            local = np.arange(a, b + 1)
+            q = cands[p, idx[local], states[p, idx[local]]].astype(np.float64)
+            q = unwrap_path(q, np.ones(len(q), bool), lim, wrap)
+            step = np.abs(np.diff(q, axis=0)).max(1) if len(q) > 1 else np.zeros(0)
+            for cut in np.flatnonzero(step > MAX_STEP_DEG):
+                j = int(np.argmax(np.abs(q[cut + 1] - q[cut])))
+                unwind = wrap[j] and abs(q[cut + 1, j] - q[cut, j]) > 360.0 - MAX_STEP_DEG
+                broken_moves.append((path, int(d_src[idx[local[cut]]] - pose0),
+                                     f"J{j + 1} reaches its limit and must unwind" if unwind
+                                     else "the robot would have to change configuration"))
+            for run in np.split(np.arange(len(q)), np.flatnonzero(step > MAX_STEP_DEG) + 1):
+                dense = idx[local[run]]
+                pieces.append(Piece(path, int(p), dense, q[run], track[p, dense].copy(),
+                                    np.degrees(rolls[states[p, dense] // 8])))
+    smoothed = [smooth_piece(cell, pc, tcp_robot[pc.presentation, pc.dense]) for pc in pieces]
+    if mesh is not None:     # the search postures were checked against the part; keep them where smoothing hits it
+        f2n = cell.flange_to_nozzle()
+        smoothed = [pc if not body_hits(cell.robot, f2n, mesh, pc.joints_deg, to_part[pc.presentation, pc.dense]).any()
+                    else raw for pc, raw in zip(smoothed, pieces)]
+    pieces = smoothed
+
+    # Per-sample results from each sample's own presentation (overlaps at cuts belong to both pieces).
+    joints = np.full((n_dense, 6), np.nan)
+    roll_deg = np.zeros(n_dense)
+    track_dense = np.zeros(n_dense)
+    for pc in pieces:
+        own = assigned[pc.dense] == pc.presentation
+        joints[pc.dense[own]] = pc.joints_deg[own]
+        roll_deg[pc.dense[own]] = pc.roll_deg[own]
+        track_dense[pc.dense[own]] = pc.track_mm[own]
+    ok_dense = ~np.isnan(joints[:, 0])
+    unreachable = []
+    for path in range(n_paths):
+        idx = by_path[path]
+        pose0 = int(np.flatnonzero(paths.path_ids == path)[0])
+        for i in idx[d_is_pose[idx] & ~ok_dense[idx]]:
+            p = assigned[i]
+            why = (f"the robot's {LINKS[hit_link[p, i]]} hits the part" if reasons[p, i] == COLLISION
+                   else "the gun would be below the part, inside the turntable or fixture it stands on"
+                   if reasons[p, i] == BELOW else reason_text(int(reasons[p, i]), cell.reach.wrist_singularity_deg))
+            unreachable.append((path, int(d_src[i] - pose0), why))
+    d_rot = d_frames @ rot_z(np.radians(roll_deg))
+    at = np.flatnonzero(d_is_pose)
+    pres_dense = np.where(ok_dense, assigned, -1)
+    return Reach(presentation=pres_dense[at], part_to_base=part_to_base, placement=placement,
+                 placement_share=float(share), joints_deg=joints[at], track_mm=track_dense[at],
+                 reachable=ok_dense[at], roll_deg=roll_deg[at], tcp_rotation=d_rot[at],
+                 path_ids=np.asarray(paths.path_ids).copy(), reachable_counts=reachable_counts,
+                 unreachable=tuple(unreachable), broken_moves=tuple(broken_moves), pieces=tuple(pieces),
+                 dense_pose_index=d_src, dense_is_pose=d_is_pose, dense_path_ids=d_path, dense_positions_mm=d_pos,
+                 dense_tcp_rotation=d_rot, dense_joints_deg=joints, dense_reachable=ok_dense,
+                 dense_presentation=pres_dense)
