@@ -1,14 +1,16 @@
 """The `repair` stage: from simulated paint back to the plan. Uncovered faces of the paintable exterior are grouped
-into connected patches; each patch gets a spray direction from which the nozzle sees it (straight on first, then
-ever more tilted) and a short raster (a single pass where the patch is narrow); the new paths are reached, retimed
-and painted; a few rounds at most, until the coverage target holds or no patch has a direction left to try.
+into connected patches; each patch gets a few candidate rasters (a single pass where the patch is narrow), one per
+tilt from its mean normal among the directions from which the nozzle sees it; all candidates of a round are reached
+in one cheap call (coarse motion grid), and per patch the candidate whose reached runs paint most of it is kept
+(the least tilted of those about as good); a few rounds at most, until the coverage target holds or no patch has a
+direction left to try.
 
-A patch keeps a direction that left it uncovered or that the robot could not reach for less than `min_reachable`
-of its poses only for that round: the next round tries its next direction, and the last resort gives every face its
-own direction (grazing ones included). Patches left uncovered at the end are
-reported with their area and why (no direction left that the robot reaches, or the round limit). The plan that comes
-out is the input plan plus the repair paths, reached, retimed and simulated as one program, so every exporter
-writes them like any other path.
+The next round offers a patch still uncovered the next direction of each tilt; the last resort gives every face its
+own direction (grazing ones included). Rounds paint their runs as untimed poses (an estimate, logged); the plan plus
+the repair paths is then reached, retimed and simulated as one program at one placement (chosen with the first
+candidates), so the coverage reported is the program's and every exporter writes the repair paths like any other
+path. Patches left uncovered are reported with their area and why (no direction left that the robot reaches, or the
+round limit).
 
 Plain functions over the stage values; reach and retime only through their public entry points.
 """
@@ -21,6 +23,7 @@ from typing import Callable
 
 import numpy as np
 import trimesh
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from .paths import Paths
@@ -41,15 +44,13 @@ REPAIR_TILTS_DEG = (0.0, 25.0, 45.0, 65.0, 80.0)  # per-face directions of the l
 @dataclass(frozen=True)
 class RepairConfig:
     """target: absolute coverage of the paintable exterior at which repair stops. rounds: at most this many.
-    max_paths: at most this many repair paths per round, for the largest patches first. min_reachable: a repair
-    path is kept when the robot reaches at least this fraction of its poses. min_visible: a direction is tried for a
-    patch when the nozzle sees at least this fraction of the patch's area from it. A round whose paths do not raise
-    the coverage (more paint also raises the relative target) is dropped."""
+    max_paths: at most this many repair paths per round, for the largest patches first. min_visible: a direction is
+    tried for a patch when the nozzle sees at least this fraction of the patch's area from it. A round whose paths
+    do not raise the coverage (more paint also raises the relative target) is dropped."""
 
     target: float = 0.97
     rounds: int = 3
     max_paths: int = 40
-    min_reachable: float = 0.5
     min_visible: float = 0.5
 
     def __post_init__(self):
@@ -146,24 +147,45 @@ def concat_paths(*parts: Paths) -> Paths:
     return Paths.from_list([p for part in parts for p in part])
 
 
-Painter = Callable[[Paths], tuple[Paths, np.ndarray]]  # candidate paths -> (paths kept, thickness (F,) they lay)
-Screen = Callable[[list[list]], list[float]]  # candidate path lists -> the share of each the robot reaches
+Screen = Callable[[list[list[list]]], list[list[list[np.ndarray]]]]  # per patch, candidate, path: poses reached
 
 
-def _pick(candidates: list[list], shares: list[float], slack: float = 0.05) -> int:
-    """The candidate to paint: the first (least tilted) whose share is within slack of the best."""
-    best = max(shares)
-    return next(i for i, s in enumerate(shares) if s >= best - slack and candidates[i])
+def reached_runs(pieces: list, reached: list[np.ndarray]) -> list:
+    """The runs of at least two consecutive reached poses of each piece: what the robot would paint of it."""
+    out = []
+    for (p, a), ok in zip(pieces, reached):
+        for run in np.split(np.arange(len(p)), np.flatnonzero(np.diff(ok.astype(int))) + 1):
+            if ok[run[0]] and len(run) >= 2:
+                out.append((p[run], a[run]))
+    return out
 
 
-def repair_rounds(surface: PaintSurface, coverage: Coverage, paint: Painter, sim: SimConfig, gun: GunConfig,
+def _choose(surface: PaintSurface, faces: np.ndarray, candidates: list[list], reached: list[list[np.ndarray]] | None,
+            thickness: np.ndarray, target_um: float, sim: SimConfig, slack: float = 0.05) -> tuple[list, np.ndarray]:
+    """The candidate to paint and the film it lays (F,): of its reached runs, painted as untimed poses. Without
+    reach figures the first (least tilted) candidate; else the one that brings the most of the patch's area to the
+    target, the least tilted within slack of the patch's area of the best."""
+    area = surface.areas_mm2[faces]
+    best = None
+    for i, c in enumerate(candidates if reached is not None else candidates[:1]):
+        runs = reached_runs(c, reached[i]) if reached is not None else c
+        laid = paths_thickness(surface, Paths.from_list(runs), sim)[0] if runs else np.zeros(surface.n_faces)
+        score = float(area[thickness[faces] + laid[faces] >= target_um].sum())
+        if best is None or score > best[0] + slack * area.sum():
+            best = (score, runs, laid)
+    return best[1], best[2]
+
+
+def repair_rounds(surface: PaintSurface, coverage: Coverage, sim: SimConfig, gun: GunConfig,
                   config: RepairConfig = RepairConfig(), raster: RasterConfig = RasterConfig(),
                   screen: Screen | None = None):
-    """The repair loop over any way of painting candidate paths (through the cell, or as untimed poses).
+    """The repair loop, painting candidates as untimed poses: all of them (no robot), or what `screen` (the robot)
+    reaches of them.
 
-    Each round a patch has a few candidate rasters (one per tilt, round_directions); `screen` says which the robot
-    reaches best (without one, the least tilted is painted). Returns (added: [Paths kept per round], coverage after
-    the rounds, rounds log, exhausted (F,) bool: faces whose patch had no direction left)."""
+    Each round a patch has a few candidate rasters (one per tilt, round_directions); with a screen the one painting
+    most of the patch is kept (without, the least tilted). A round whose paint does not raise the coverage (more
+    paint also raises a relative target) is dropped. Returns (added: [Paths kept per round], coverage after the
+    rounds, rounds log, exhausted (F,) bool: faces whose patch had no direction left)."""
     fz = floor_z(surface, sim.floor)
     tries = np.zeros(surface.n_faces, int)  # rounds already tried for the patch holding each face
     resorted = np.zeros(surface.n_faces, bool)  # the patch had its per-face last resort
@@ -192,27 +214,25 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, paint: Painter, sim
                 exhausted[faces] = True
                 continue
             tries[faces] = k + 1
-            candidates = [c[:config.max_paths - n_paths] for c in candidates]
-            if any(candidates):
-                offers.append(candidates)
+            candidates = [c[:config.max_paths - n_paths] for c in candidates if c]
+            if candidates:
+                offers.append((faces, candidates))
                 n_paths += max(len(c) for c in candidates)
         if not offers:
             break
-        flat = [c for candidates in offers for c in candidates]
-        shares = screen(flat) if screen is not None else [1.0] * len(flat)
-        pieces, at = [], 0
-        for candidates in offers:
-            pieces += candidates[_pick(candidates, shares[at:at + len(candidates)])]
-            at += len(candidates)
-        kept, laid = paint(Paths.from_list(pieces))
-        rounds.append({"round": r + 1, "patches": len(offers), "candidates": len(flat), "paths_tried": len(pieces),
+        reached = screen([candidates for _, candidates in offers]) if screen is not None else [None] * len(offers)
+        runs, laid = [], np.zeros(surface.n_faces)
+        for (faces, candidates), mine in zip(offers, reached):
+            chosen, film = _choose(surface, faces, candidates, mine, thickness, current.target_um, sim)
+            runs, laid = runs + chosen, laid + film
+        kept = Paths.from_list(runs)
+        rounds.append({"round": r + 1, "patches": len(offers), "candidates": sum(len(c) for _, c in offers),
                        "paths_kept": kept.n_paths})
         if kept.n_paths == 0:
             continue
         trial = coverage_figures(surface, thickness + laid, sim)
         rounds[-1]["coverage"] = round(trial.absolute_coverage, 4)
         if trial.absolute_coverage <= current.absolute_coverage:
-            # more paint raised the mean (and with it a relative target) more than it filled: not worth its paths
             rounds[-1]["paths_kept"] = 0
             continue
         thickness, current = thickness + laid, trial
@@ -220,72 +240,92 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, paint: Painter, sim
     return added, current, rounds, exhausted
 
 
-def poses_painter(surface: PaintSurface, sim: SimConfig) -> Painter:
-    """Paint candidates as untimed poses (no robot): every path kept."""
-    return lambda candidates: (candidates, paths_thickness(surface, candidates, sim)[0])
+class ThroughCell:
+    """Repair candidates screened through the cell, and the program with its repair paths reached, at one placement.
+
+    Screens run on a densification grid `coarse` times the cell's (a cheap look; the final program is reached at
+    the cell's own grid) and count a pose as reached when its nearest motion sample is. The first screen tries the
+    plan's placement; where the robot reaches there less than `keep_share` of the poses of the patches' best
+    candidates, it reaches the plan's paths together with the candidates, placement search included (placement
+    "auto"), so that the part is placed for the program with its repair paths, not for the plan alone (a plan
+    without its top face stands the part too far away for the top). Every later reach keeps that placement."""
+
+    def __init__(self, mesh: trimesh.Trimesh, cell: CellConfig, bounds: np.ndarray, rdp: RdpConfig, plan: Paths,
+                 reached: Reach, coarse: float = 4.0, keep_share: float = 0.8):
+        self.mesh, self.bounds, self.rdp, self.coarse, self.keep_share = mesh, bounds, rdp, coarse, keep_share
+        self.auto, self.cell, self.placement, self.placement_share = cell, cell, reached.placement, \
+            reached.placement_share
+        self._plan = None
+        if cell.placement == "auto":
+            self.cell, self._plan = self._fixed(reached.placement), plan
+
+    def _fixed(self, placement) -> CellConfig:
+        """The auto cell with the part fixed at `placement`."""
+        T = self.auto.placed_part_pose(self.bounds, placement)
+        angles = Rotation.from_matrix(T[:3, :3]).as_euler(EULER, degrees=True)
+        return replace(self.auto, placement="fixed", part_position_mm=tuple(float(x) for x in T[:3, 3]),
+                       part_rotation_deg=tuple(float(x) for x in angles))
+
+    def _masks(self, cell: CellConfig, flat: list, plan: Paths | None = None):
+        todo, first = simplify(Paths.from_list(flat), self.rdp), 0
+        if plan is not None:
+            todo, first = concat_paths(plan, todo), plan.n_paths
+        quick = replace(cell, motion=replace(cell.motion, grid_mm=self.coarse * cell.motion.grid_mm))
+        got = reach(todo, quick, self.bounds, self.mesh)
+        masks = []
+        for i, (p, _) in enumerate(flat):
+            at = got.dense_path_ids == first + i
+            masks.append(got.dense_reachable[at][cKDTree(got.dense_positions_mm[at]).query(p)[1]])
+        return got, masks
+
+    def screen(self, offers: list[list[list]]) -> list[list[list[np.ndarray]]]:
+        """Per patch, per candidate, per path: (k,) bool, the path's poses the robot reaches."""
+        flat = [p for candidates in offers for c in candidates for p in c]
+        _, masks = self._masks(self.cell, flat)
+        if self._plan is not None:
+            best = [max(_group(candidates, masks, at), key=lambda x: x[0]) for candidates, at in _starts(offers)]
+            if sum(n * f for f, n in best) < self.keep_share * sum(n for _, n in best):
+                got, masks = self._masks(self.auto, flat, self._plan)
+                self.cell, self.placement, self.placement_share = self._fixed(got.placement), got.placement, \
+                    got.placement_share
+            self._plan = None
+        out = []
+        for candidates, at in _starts(offers):
+            out.append([])
+            for c in candidates:
+                out[-1].append(masks[at:at + len(c)])
+                at += len(c)
+        return out
+
+    def reach_program(self, paths: Paths) -> Reach:
+        """The whole program reached at the placement kept (its search and share reported as they were found)."""
+        return replace(reach(paths, self.cell, self.bounds, self.mesh), placement=self.placement,
+                       placement_share=self.placement_share)
 
 
-def placed_cell(cell: CellConfig, bounds: np.ndarray, reached: Reach) -> CellConfig:
-    """The cell with the part fixed where the plan's reach placed it: repair paths are reached as the program that
-    includes them will be (and the placement search is not rerun)."""
-    if cell.placement == "fixed":
-        return cell
-    T = cell.placed_part_pose(bounds, reached.placement)
-    angles = Rotation.from_matrix(T[:3, :3]).as_euler(EULER, degrees=True)
-    return replace(cell, placement="fixed", part_position_mm=tuple(float(x) for x in T[:3, 3]),
-                   part_rotation_deg=tuple(float(x) for x in angles))
+def _starts(offers: list[list[list]]):
+    """(candidates, index of its first path in the flat list) per patch."""
+    at = 0
+    for candidates in offers:
+        yield candidates, at
+        at += sum(len(c) for c in candidates)
 
 
-def motion_share(got: Reach, path: int) -> float:
-    """Share of a path's densified motion (its poses and the samples between them) the robot reaches: after RDP a
-    pass keeps few poses, and the gun can hit the part between reachable ones."""
-    return float(got.dense_reachable[got.dense_path_ids == path].mean())
-
-
-def cell_screen(mesh: trimesh.Trimesh, cell: CellConfig, bounds: np.ndarray, rdp: RdpConfig,
-                coarse: float = 4.0) -> Screen:
-    """Screen candidates through the cell: all of them simplified and reached in one call, on a densification grid
-    `coarse` times the cell's (a cheap look; the candidates painted are reached at the cell's own grid)."""
-    quick = replace(cell, motion=replace(cell.motion, grid_mm=coarse * cell.motion.grid_mm))
-
-    def screen(candidates: list[list]) -> list[float]:
-        flat = [p for c in candidates for p in c]
-        if not flat:
-            return [0.0] * len(candidates)
-        got = reach(simplify(Paths.from_list(flat), rdp), quick, bounds, mesh)
-        shares, at = [], 0
-        for c in candidates:
-            shares.append(float(np.mean([motion_share(got, i) for i in range(at, at + len(c))])) if c else 0.0)
-            at += len(c)
-        return shares
-    return screen
-
-
-def cell_painter(surface: PaintSurface, mesh: trimesh.Trimesh, cell: CellConfig, bounds: np.ndarray,
-                 sim: SimConfig, rdp: RdpConfig, min_reachable: float) -> Painter:
-    """Paint candidates through the cell: simplified, reached (paths the robot reaches for less than min_reachable of
-    their motion dropped), retimed and simulated."""
-    def paint(candidates: Paths) -> tuple[Paths, np.ndarray]:
-        simple = simplify(candidates, rdp)
-        got = reach(simple, cell, bounds, mesh)
-        share = [motion_share(got, i) for i in range(simple.n_paths)]
-        kept = Paths.from_list([p for p, f in zip(simple, share) if f >= min_reachable])
-        if kept.n_paths == 0:
-            return kept, np.zeros(surface.n_faces)
-        if kept.n_paths < simple.n_paths:
-            got = reach(kept, cell, bounds, mesh)
-        timed = retime(kept, got, cell, mesh)
-        return kept, simulate_trajectory(surface, timed.positions_mm, timed.approach, timed.time_s, timed.spray,
-                                         sim).thickness_um
-    return paint
+def _group(candidates: list[list], masks: list[np.ndarray], at: int) -> list[tuple[float, int]]:
+    """(share of poses reached, poses) per candidate whose paths start at masks[at]."""
+    out = []
+    for c in candidates:
+        ok = np.concatenate(masks[at:at + len(c)])
+        out.append((float(ok.mean()), len(ok)))
+        at += len(c)
+    return out
 
 
 def repair_poses(surface: PaintSurface, paths: Paths, sim: SimConfig, gun: GunConfig,
                  config: RepairConfig = RepairConfig(), raster: RasterConfig = RasterConfig()) -> tuple[Paths, dict]:
     """Repair of untimed poses alone (no robot, as `ocmg simulate` paints them): (paths plus repair paths, log)."""
     before = simulate_paths(surface, paths, sim)
-    added, after, rounds, exhausted = repair_rounds(surface, before, poses_painter(surface, sim), sim, gun, config,
-                                                    raster)
+    added, after, rounds, exhausted = repair_rounds(surface, before, sim, gun, config, raster)
     # untimed poses add up exactly: the rounds' coverage is the combined plan's
     return concat_paths(paths, *added), _log(surface, before, after, added, rounds, exhausted, config)
 
@@ -298,17 +338,14 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
     trajectory, problems and coverage on `surface` (simulated with sim and `gun`), for the cell with the part's
     bounds (2, 3). Repair paths are simplified with rdp like any plan. The plan plus the repair paths is reached,
     retimed and simulated once more as one program; without repair paths the plan comes back as it was."""
-    placed = placed_cell(cell, bounds, reached)
-    painter = cell_painter(surface, mesh, placed, bounds, sim, rdp, config.min_reachable)
+    robot = ThroughCell(mesh, cell, bounds, rdp, paths, reached)
     start = time.perf_counter()
-    added, _, rounds, exhausted = repair_rounds(surface, coverage, painter, sim, gun, config, raster,
-                                                cell_screen(mesh, placed, bounds, rdp))
+    added, estimate, rounds, exhausted = repair_rounds(surface, coverage, sim, gun, config, raster, robot.screen)
+    added = [simplify(a, rdp) for a in added]
     seconds = {"rounds": round(time.perf_counter() - start, 2)}
     if added:
         paths = concat_paths(paths, *added)
-        # the plan's placement kept (its search and reachable share reported as they were)
-        reached = replace(reach(paths, placed, bounds, mesh), placement=reached.placement,
-                          placement_share=reached.placement_share)
+        reached = robot.reach_program(paths)
         trajectory = retime(paths, reached, cell, mesh)
         problems = tuple(trajectory.problems) + tuple(verify(trajectory, cell))
         final = simulate_trajectory(surface, trajectory.positions_mm, trajectory.approach, trajectory.time_s,
@@ -317,6 +354,7 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
     else:
         final = coverage
     log = _log(surface, coverage, final, added, rounds, exhausted, config)
+    log["coverage_estimated"] = round(estimate.absolute_coverage, 4)  # by the rounds, before the final program
     log["seconds"] = seconds
     return Repaired(paths, reached, trajectory, tuple(problems), final, log)
 
