@@ -153,14 +153,30 @@ class Clearance:
 
 
 def _lift(cell: CellConfig, clear: Clearance, q: np.ndarray, presentation: int, track: float) -> np.ndarray:
-    """Cartesian back-off along the spray axis from posture q until the nozzle leaves the part's grown bounding box
-    (or the robot cannot go further). Returns the line's joints (m, 6)."""
+    """Cartesian line from posture q, orientation kept, until the nozzle leaves the part's grown bounding box: back
+    along the spray axis, or else along a box axis (part frame; not down) or halfway between it and the back-off, the
+    one that leaves it soonest first, e.g. out of a window frame's plane from a pass on the inside of an opening. The first direction whose line the robot runs
+    whole and clear of the part is taken; else the back-off as far as the robot gets. Returns joints (m, 6)."""
     T = cell.tcp_poses(q)[0]
     nozzle = clear.nozzles(q[None], presentation, track)[0]
-    back = -(clear.to_part(presentation, track)[0, :3, :3] @ T[:3, 2])
-    t = clear.exit_distance(nozzle, back)
-    return line(cell, q, T, _translate_z(T, -t)) if t > 0 else q[None]
-
+    part_rot = clear.to_part(presentation, track)[0, :3, :3]
+    back = -(part_rot @ T[:3, 2])
+    axes = [np.eye(3)[k] * sign for k in range(3) for sign in (1.0, -1.0) if not (k == 2 and sign < 0)]
+    slants = [(back + d) / np.linalg.norm(back + d) for d in axes if np.linalg.norm(back + d) > 1e-6]
+    exits = [(clear.exit_distance(nozzle, back), back)] + sorted(
+        ((clear.exit_distance(nozzle, d), d) for d in axes + slants), key=lambda e: e[0])
+    if exits[0][0] <= 0:
+        return q[None]
+    first = None
+    for t, d in exits:
+        T1 = T.copy()
+        T1[:3, 3] += t * (part_rot.T @ d)
+        out = line(cell, q, T, T1)
+        first = out if first is None else first
+        moved = float(np.linalg.norm(cell.tcp_poses(out[-1])[0, :3, 3] - T[:3, 3]))
+        if moved >= t - 1.0 and not clear.move_hits(out, presentation, track):
+            return out
+    return first
 
 def _rise(cell: CellConfig, clear: Clearance, q: np.ndarray, presentation: int, track: float) -> np.ndarray:
     """Cartesian line straight up (cell z) from posture q until the nozzle is above the part's grown bounding box,
