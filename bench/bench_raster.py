@@ -45,18 +45,18 @@ GUN = CELL.tool.gun
 
 def _through_cell(surface, mesh, paths: Paths, target: float):
     """simplify, reach, retime, simulate as `ocmg run` does, then repair: (coverage before, after, paths added,
-    seconds of the first pass, seconds of repair)."""
-    t0 = time.perf_counter()
+    seconds of the first pass, seconds of repair, CPU seconds of the first pass, of repair, repair's log)."""
+    t0, c0 = time.perf_counter(), time.process_time()
     simple = simplify(paths)
     reached = reach(simple, CELL, mesh.bounds, mesh)
     traj = retime(simple, reached, CELL, mesh)
     problems = tuple(traj.problems) + tuple(verify(traj, CELL))
     cov = simulate_trajectory(surface, traj.positions_mm, traj.approach, traj.time_s, traj.spray, SIM)
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     fixed = repair(surface, mesh, simple, reached, traj, problems, cov, CELL, mesh.bounds, SIM,
                    RdpConfig(), GUN, RepairConfig(target=target))
     return cov.absolute_coverage, fixed.coverage.absolute_coverage, fixed.log["paths_added"], t1 - t0, \
-        time.perf_counter() - t1
+        time.perf_counter() - t1, c1 - c0, time.process_time() - c1, fixed.log
 
 
 def timing(args):
@@ -82,10 +82,12 @@ def timing(args):
           f"{log['coverage_after']:.4f}, {log['paths_added']} path(s) added, median {statistics.median(rounds):.2f} s")
     if args.cell:
         for label, plan in (("full plan", paths), ("plan less its longest path", cut)):
-            before, after, added, first, rep = _through_cell(surface, mesh, plan, 0.97)
+            before, after, added, first, rep, cpu_first, cpu_rep, log = _through_cell(surface, mesh, plan, 0.97)
+            sec = log.get("seconds", {})
             print(f"through the cell, {label}: coverage {before:.4f} -> {after:.4f} ({added} paths added); "
-                  f"simplify+reach+retime+simulate {first:.1f} s, repair (rounds and the final reach, retime and "
-                  f"simulation) {rep:.1f} s")
+                  f"simplify+reach+retime+simulate {first:.1f} s wall ({cpu_first:.1f} s CPU), repair {rep:.1f} s "
+                  f"wall ({cpu_rep:.1f} s CPU): rounds {sec.get('rounds', 0):.1f} s, final reach, retime and "
+                  f"simulation of the whole program {sec.get('final_program', 0):.1f} s")
 
 
 def synthetic(args):
@@ -103,7 +105,7 @@ def synthetic(args):
             _, log = repair_poses(surface, paths, SIM, GUN)
             row = f"| {cat} | {i} | {gt_cov:.4f} | {log['coverage_before']:.4f} | {log['coverage_after']:.4f} | "
             if args.cell:
-                before, after, added, _, _ = _through_cell(surface, mesh, paths, 0.97)
+                before, after, added, *_ = _through_cell(surface, mesh, paths, 0.97)
                 row += f"{before:.4f} | {after:.4f} | {added} | "
             print(row + f"{dt:.2f} |", flush=True)
 
