@@ -96,3 +96,25 @@ def test_wrist_joint_winding_past_its_limit_unwinds_once():
     assert (out[:, 5] <= 400.0).all() and (out[:, 5] >= -400.0).all()
     assert out[0, 5] < -350.0                                          # 700+ deg of the turn before unwinding
     np.testing.assert_allclose(steps[np.abs(steps) <= 30.0], 10.0)
+
+
+def test_extending_a_reach_with_more_paths_equals_reaching_them_all_at_its_placement():
+    """Repair adds paths to a reached program: extend_reach solves only those, and the program it describes is the
+    one reach gives for all the paths at the same placement (poses, pieces, problems, dense samples)."""
+    from ocmg.reach import extend_reach
+
+    cell = default_cell()
+    front = stroke([-750, -250, 0], [-750, 250, 0], [1, 0, 0])
+    back = stroke([750, -250, 0], [750, 250, 0], [-1, 0, 0])
+    side = stroke([-500, -300, -100], [500, -300, -100], [0, 1, 0])
+    far = (front[0] + [-5000.0, 0.0, 0.0], front[1])                    # unreachable: its problems move along
+    first = reach(Paths.from_list([front, back]), cell, part_bounds_mm=CUBOID)
+    grown = extend_reach(first, Paths.from_list([side, far]), cell, part_bounds_mm=CUBOID)
+    whole = reach(Paths.from_list([front, back, side, far]), cell, part_bounds_mm=CUBOID, placement=first.placement)
+    assert np.array_equal(grown.path_ids, whole.path_ids)
+    for name in ("presentation", "reachable", "joints_deg", "dense_pose_index", "dense_path_ids", "dense_joints_deg"):
+        np.testing.assert_allclose(getattr(grown, name), getattr(whole, name), err_msg=name)
+    assert grown.unreachable == whole.unreachable and len(grown.unreachable) == len(far[0])
+    assert [(pc.path, pc.presentation, pc.dense.tolist()) for pc in grown.pieces] == \
+        [(pc.path, pc.presentation, pc.dense.tolist()) for pc in whole.pieces]
+    assert np.array_equal(grown.reachable_counts, whole.reachable_counts)

@@ -22,5 +22,6 @@ from .result import Piece, Reach
 from .samples import densify, reference_frames
 from .pieces import MAX_STEP_DEG
 from .solve import reach
+from .extend import extend_reach
 
-__all__ = ["MAX_STEP_DEG", "Piece", "Reach", "densify", "reach", "reference_frames"]
+__all__ = ["MAX_STEP_DEG", "Piece", "Reach", "densify", "extend_reach", "reach", "reference_frames"]

@@ -5,7 +5,7 @@ import numpy as np
 
 from ..paths import Paths
 from ..robot.body import LINKS, body_hits
-from ..robot.cell import CellConfig
+from ..robot.cell import CellConfig, Placement
 from ..robot.ik import candidates, reason_text
 from ..robot.opw import rot_z
 from ..robot.placement import choose_placement
@@ -21,10 +21,12 @@ COLLISION_ROUNDS = 4   # body check -> drop hitting states -> rerun the programm
 RESOLVE_MARGIN = 30    # the rerun covers this many samples either side of the samples whose states were dropped
 
 
-def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = None, mesh=None) -> Reach:
+def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = None, mesh=None,
+          placement: Placement | None = None) -> Reach:
     """Solve every pose of `paths` (part frame) on the cell's robot, and the densified motion between them.
 
     part_bounds_mm: (2, 3) part bounding box for the placement; default: the bounding box of the poses.
+    placement: with placement "auto", use this one instead of searching (e.g. the one an earlier reach chose).
     mesh: the part (trimesh, part frame, mm) for the robot-body check; None skips it.
     """
     n_poses = len(paths.path_ids)
@@ -48,8 +50,12 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
     # A part standing on a turntable or fixture: a gun below its lowest point would be inside the support.
     nozzle_z = d_pos[:, 2] - cell.tool.standoff_mm * d_frames[:, 2, 2]
     below = np.zeros(n_dense, bool) if cell.hanging else nozzle_z < bounds[0, 2] - 1.0
-    placement, share = (choose_placement(cell, tcp_part[~below], d_path[~below], bounds)
-                        if cell.placement == "auto" else (None, 1.0))
+    if cell.placement != "auto":
+        placement, share = None, 1.0
+    elif placement is None:
+        placement, share = choose_placement(cell, tcp_part[~below], d_path[~below], bounds)
+    else:
+        share = float("nan")                                                  # not searched here
     part_to_base = cell.part_to_base(bounds, placement)
     n_pres = len(part_to_base)
 

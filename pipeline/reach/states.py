@@ -43,13 +43,19 @@ def posture(joints: np.ndarray, limits: np.ndarray, home_deg: np.ndarray) -> np.
 
 
 def path_states(cands: np.ndarray, valid: np.ndarray, weights: np.ndarray, wrap: np.ndarray, limits: np.ndarray,
-             home: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                home: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Least-cost (roll, branch) state sequence of one path under every presentation at once.
 
     cands (Pp, m, S, 6) deg, valid (Pp, m, S). Poses with no valid state are passed over (their state repeats the
     previous one). Returns states (Pp, m) into S and the total cost (Pp,), inf where no pose is valid.
-    Only states valid somewhere on the path take part, which shrinks the (Pp, S, S) step arrays.
+    Only presentations and states valid somewhere on the path take part, which shrinks the (Pp, S, S) step arrays.
     """
+    live = valid.any((1, 2))
+    if 0 < live.sum() < len(live):
+        states = np.zeros(valid.shape[:2], int)
+        cost = np.full(len(live), np.inf)
+        states[live], cost[live] = path_states(cands[live], valid[live], weights, wrap, limits, home)
+        return states, cost
     n_pres, m = valid.shape[:2]
     active = np.flatnonzero(valid.any((0, 1)))
     states = np.zeros((n_pres, m), int)
