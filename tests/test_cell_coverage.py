@@ -37,10 +37,11 @@ def window_mesh(width_mm=1200.0, height_mm=900.0, depth_mm=40.0, bar_mm=80.0) ->
     return mesh
 
 
-def raster_paths(mesh: trimesh.Trimesh) -> Paths:
+def raster_paths(mesh: trimesh.Trimesh, every: int = 1) -> Paths:
     """One boustrophedon path per upper face of the mesh's bounding box (+z, -x, +x, -y, +y): passes PITCH_MM apart,
     half a pitch in from the edges, poses SPACING_MM apart on the face, approach = -face normal. Passes run along
-    the face's longer horizontal direction (on the top: the longer side)."""
+    the face's longer horizontal direction (on the top: the longer side). every > 1 keeps every every-th of those
+    passes, counted from the face's lower (on the top: its -x or -y) edge, which keeps the lowest one."""
     lo, hi = mesh.bounds
     out = []
     for axis, sign in ((2, 1), (0, -1), (0, 1), (1, -1), (1, 1)):
@@ -51,7 +52,7 @@ def raster_paths(mesh: trimesh.Trimesh) -> Paths:
         else:
             along, across = [k for k in others if k != 2][0], 2
         n_pass = max(1, int(np.ceil((hi[across] - lo[across]) / PITCH_MM - 1e-9)))
-        offsets = lo[across] + (np.arange(n_pass) + 0.5) * (hi[across] - lo[across]) / n_pass
+        offsets = (lo[across] + (np.arange(n_pass) + 0.5) * (hi[across] - lo[across]) / n_pass)[::every]
         n_pose = int(np.ceil((hi[along] - lo[along]) / SPACING_MM)) + 1
         pts = []
         for i, off in enumerate(offsets[::-1] if axis != 2 else offsets):
@@ -154,3 +155,44 @@ def test_a_4500_mm_part_is_reached_everywhere_from_a_linear_track(tmp_path):
     table = np.loadtxt(tmp_path / "out" / "long_box" / "waypoints.csv", delimiter=",", skiprows=1)
     track = table[:, header.index("track_mm")]
     assert track.min() < -1500 and track.max() > 1500 and (np.abs(track) <= 2500 + 1e-6).all()
+
+
+CAR_CELL = Path(__file__).resolve().parents[1] / "examples" / "cells" / "car_track.toml"
+
+
+@pytest.fixture(scope="module")
+def car_run(tmp_path_factory):
+    """A car-sized box (4500 x 1800 x 1400) through examples/cells/car_track.toml with `ocmg run --no-simulate`. For
+    speed every third of the 100 mm passes is kept, counted from each face's lower edge: the hardest passes of the
+    full raster stay (on the sides and ends 50 mm above the part's lowest point, on the roof 50 mm beside its centre
+    line, 850 mm in from the side). -> the summary."""
+    root = tmp_path_factory.mktemp("car")
+    parts, paths = root / "parts", root / "paths"
+    parts.mkdir(), paths.mkdir()
+    mesh = box_mesh((4500, 1800, 1400))
+    mesh.export(parts / "car.stl")
+    raster = raster_paths(mesh, every=3)
+    roof = raster.positions_mm[raster.path_ids == 0]
+    sides = raster.positions_mm[raster.path_ids > 0]
+    assert np.abs(roof[:, 1]).min() == pytest.approx(50.0) and sides[:, 2].min() == pytest.approx(50.0)
+    (paths / "car.txt").write_bytes(trajectory_bytes(raster))
+    res = ocmg("run", parts, "--paths", paths, "--out", root / "out", "--units", "mm", "--no-simulate",
+               "--cell", CAR_CELL)
+    assert res.returncode == 0, res.stdout + res.stderr
+    return json.loads((root / "out" / "car" / "summary.json").read_text())
+
+
+def test_a_car_sized_box_is_reached_everywhere_from_the_car_track_cell(car_run):
+    s = car_run
+    assert s["unreachable_poses"] == 0 and s["reachable"], s["unreachable"]
+    assert not any("skipped" in p for p in s["problems"]), s["problems"]
+    pl = s["placement"]
+    assert pl["height_mm"] == 300.0 and abs(abs(pl["yaw_deg"]) - 90.0) < 1e-6, pl    # long side along the rail
+    assert 500.0 - 1e-6 <= pl["distance_mm"] - 900.0 <= 600.0 + 1e-6, pl              # gap within the declared range
+
+
+@pytest.mark.xfail(strict=True, reason="reach returns pieces from its last collision round unchecked "
+                                       "(.notes/request-lead.md, car 1)")
+def test_the_car_cell_program_paints_with_no_robot_link_in_the_part(car_run):
+    problems = car_run["problems"]
+    assert not any(p.startswith("path") and "hits the part" in p for p in problems), problems

@@ -83,6 +83,8 @@ def test_default_cell_file_equals_builtin_default():
     ("[tool.gun]\nnozzle = 1\n", "tool.gun.nozzle"),
     ("[track]\naxis_xy = [0, 0]\n", "track.axis_xy"),
     ("[part]\nheight_range_mm = [500, 100]\n", "part.height_range_mm"),
+    ("[part]\ndistance_range_mm = [-100, 500]\n", "part.distance_range_mm"),
+    ("[part]\ndistance_range_mm = [500, 600]\n[presentation]\naxis_xy_mm = [1800, 0]\n", "part.distance_range_mm"),
     ("[robot_base]\nheight_mm = -3\n", "robot_base.height_mm"),
 ])
 def test_cell_errors_name_file_and_key(tmp_path, text, key):
@@ -223,3 +225,25 @@ def test_auto_placement_scores_a_long_part_with_the_track_following_as_in_reach(
     placement, share = choose_placement(cell, tcp, groups, bounds)
     everywhere = reachable_share(cell, tcp, groups, bounds, [placement])[0]
     assert share == pytest.approx(everywhere, abs=0.02) and everywhere > 0.95, (share, everywhere, placement)
+
+
+def test_auto_placement_keeps_the_part_within_the_declared_distance_from_the_robot():
+    """distance_range_mm bounds the gap between the robot base axis and the part's nearest point: a small box that
+    the search would bring close stays at least the declared minimum out, at every turntable index."""
+    from ocmg.reach import reference_frames
+    from ocmg.paths import Paths
+    from ocmg.robot.cell import cell_from_dict
+    from ocmg.robot.placement import choose_placement
+
+    x = np.arange(-190.0, 191.0, 20.0)
+    top = np.stack([x, np.zeros_like(x), np.full_like(x, 300.0)], 1)
+    paths = Paths.from_list([(top, np.tile([0.0, 0.0, -1.0], (len(top), 1)))])
+    tcp = np.tile(np.eye(4), (len(top), 1, 1))
+    tcp[:, :3, :3], tcp[:, :3, 3] = reference_frames(paths), top
+    bounds = np.array([[-200.0, -150.0, 0.0], [200.0, 150.0, 300.0]])
+    for lo, hi in ((350.0, 1100.0), (900.0, 1000.0)):
+        cell = cell_from_dict({"part": {"distance_range_mm": [lo, hi]}})
+        placement, _ = choose_placement(cell, tcp, np.zeros(len(top), int), bounds)
+        corners = np.array([[x, y, 0.0, 1.0] for x in (-200.0, 200.0) for y in (-150.0, 150.0)])
+        nearest = min(np.hypot(*(T @ c)[:2]) for T in cell.part_to_base(bounds, placement) for c in corners)
+        assert lo - 1e-6 <= nearest and placement.distance_mm - 250.0 <= hi + 1e-6, (lo, hi, nearest, placement)

@@ -159,7 +159,8 @@ class Placement:
 @dataclass(frozen=True)
 class CellConfig:
     """A robot painting cell. placement "auto": ocmg chooses a Placement per part (see robot.placement) with the
-    part's lowest point height_range_mm above the floor; "fixed": part_position_mm/part_rotation_deg (part frame ->
+    part's lowest point height_range_mm above the floor and its nearest point distance_range_mm out from the robot
+    base axis (over every turntable index; unused with a fixed turntable axis); "fixed": part_position_mm/part_rotation_deg (part frame ->
     base frame). base_height_mm: the robot base (its pedestal's top) above the floor. track: a linear 7th axis, or
     None. hanging: the part hangs (its underside is paintable); else it stands on the turntable or fixture."""
 
@@ -169,6 +170,7 @@ class CellConfig:
     part_position_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)
     part_rotation_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     height_range_mm: tuple[float, float] = (0.0, 1000.0)
+    distance_range_mm: tuple[float, float] = (350.0, 1100.0)
     hanging: bool = False
     base_height_mm: float = 0.0
     track: TrackConfig | None = None
@@ -366,7 +368,8 @@ def cell_from_dict(data: dict, source: str = "<cell>", relative_to: Path | None 
         _fail(source, "robot", str(err))
 
     part = _table(source, data, "part")
-    _only(source, part, "part.", {"placement", "position_mm", "rotation_deg", "height_range_mm", "hanging"})
+    _only(source, part, "part.", {"placement", "position_mm", "rotation_deg", "height_range_mm", "distance_range_mm",
+                                  "hanging"})
     placement = part.get("placement", "auto")
     if placement not in ("auto", "fixed"):
         _fail(source, "part.placement", f"must be \"auto\" or \"fixed\", got {placement!r}")
@@ -383,6 +386,13 @@ def cell_from_dict(data: dict, source: str = "<cell>", relative_to: Path | None 
         if not 0 <= lo_hi[0] <= lo_hi[1]:
             _fail(source, "part.height_range_mm", f"must be [min, max] with 0 <= min <= max, got {list(lo_hi)}")
         kw["height_range_mm"] = lo_hi
+    if "distance_range_mm" in part:
+        if placement != "auto":
+            _fail(source, "part.distance_range_mm", "only used with placement = \"auto\"")
+        lo_hi = _vector(source, "part.distance_range_mm", part["distance_range_mm"], 2)
+        if not 0 <= lo_hi[0] <= lo_hi[1]:
+            _fail(source, "part.distance_range_mm", f"must be [min, max] with 0 <= min <= max, got {list(lo_hi)}")
+        kw["distance_range_mm"] = lo_hi
     if "hanging" in part:
         if not isinstance(part["hanging"], bool):
             _fail(source, "part.hanging", f"must be true or false, got {part['hanging']!r}")
@@ -490,6 +500,9 @@ def cell_from_dict(data: dict, source: str = "<cell>", relative_to: Path | None 
         pres["stations"] = tuple(parsed)
     if "index_time_s" in pres_t:
         pres["index_time_s"] = _number(source, "presentation.index_time_s", pres_t["index_time_s"], nonneg=True)
+    if "distance_range_mm" in part and "axis_xy_mm" in pres:
+        _fail(source, "part.distance_range_mm", "not used with presentation.axis_xy_mm (the turntable axis fixes the "
+              "part's distance from the robot)")
 
     return CellConfig(robot=robot, robot_ref=robot_ref, tool=ToolConfig(**tool), motion=MotionConfig(**motion),
                       reach=ReachConfig(**reach), presentation=PresentationConfig(**pres), source=source, **kw)

@@ -1,7 +1,8 @@
 """Automatic part placement: where the part stands so that the robot reaches as much of its painted length as it can.
 
-A coordinate search over the distance of the part's centre from the robot base axis, the height of its lowest point
-above the floor (within the cell's height_range_mm) and its turn about the vertical. Each candidate is scored by the
+A coordinate search over the distance of the part from the robot base axis (its nearest point within the cell's
+distance_range_mm), the height of its lowest point above the floor (within height_range_mm) and its turn about the
+vertical. Each candidate is scored by the
 share of (a subsample of) the densified path samples that some presentation reaches, with the cell's track
 following the gun (over every sample, so that its smoothing window spans the same length of path as in reach), using
 the vectorised IK search (robot.ik.candidates) on all candidates at once.
@@ -15,8 +16,6 @@ from .ik import candidates
 
 SAMPLES = 240          # path samples scored per candidate placement
 SEARCH_ROLLS = 4       # gun rolls tried in the search (reach itself uses reach.roll_samples)
-BASE_CLEARANCE_MM = 350.0   # the part's nearest point keeps at least this far from the robot base axis
-DISTANCE_STEP_MM = 125.0
 DISTANCE_STEPS = 7
 HEIGHT_STEPS = 4
 YAW_STEP_DEG = 15.0
@@ -63,7 +62,8 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
     heights = list(np.unique(np.linspace(h_lo, h_hi, HEIGHT_STEPS)))
     period = 360.0 / len(pres.angles_deg) if pres.kind == "turntable" else 360.0
     yaws = list(np.arange(0.0, period - 1e-9, YAW_STEP_DEG))
-    gaps = [0.0] if fixed_axis else list(BASE_CLEARANCE_MM + DISTANCE_STEP_MM * np.arange(DISTANCE_STEPS))
+    g_lo, g_hi = cell.distance_range_mm
+    gaps = [0.0] if fixed_axis else list(np.unique(np.linspace(g_lo, g_hi, DISTANCE_STEPS)))
 
     def at(gap: float, height: float, yaw: float) -> Placement:
         """The centre distance that leaves `gap` between the robot base axis and the part's nearest point, over
@@ -93,9 +93,9 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
         if s2 > score:
             (g, h, y), score = (g2, h2, y2), s2
     dh = (h_hi - h_lo) / max(HEIGHT_STEPS - 1, 1) / 2
-    fine = [(max(g + a, BASE_CLEARANCE_MM), float(np.clip(h + b, h_lo, h_hi)), y)
-            for a in ((-DISTANCE_STEP_MM / 2, 0.0, DISTANCE_STEP_MM / 2) if len(gaps) > 1 else (0.0,))
-            for b in (-dh, 0.0, dh)]
+    dg = (g_hi - g_lo) / (DISTANCE_STEPS - 1) / 2
+    fine = [(float(np.clip(g + a, g_lo, g_hi)), float(np.clip(h + b, h_lo, h_hi)), y)
+            for a in ((-dg, 0.0, dg) if len(gaps) > 1 else (0.0,)) for b in (-dh, 0.0, dh)]
     (g2, h2, y2), s2 = best(fine)
     if s2 > score:
         (g, h, y), score = (g2, h2, y2), s2
