@@ -16,22 +16,30 @@ def base_to_part(cell: CellConfig, part_to_base: np.ndarray, track_mm: np.ndarra
     return out
 
 
-def drop_colliding_states(cell: CellConfig, mesh, cands, valid, states, to_part, hit_link) -> np.ndarray:
+ALL_CLEAR = -2    # `known` value: every state still valid at the sample has been checked and is clear
+
+
+def drop_colliding_states(cell: CellConfig, mesh, cands, valid, states, to_part, hit_link, known) -> np.ndarray:
     """Check the robot body at the chosen state of every reachable sample; where it hits the part, test every valid
     state of that sample and drop those that hit too (valid is changed in place; hit_link gets the first link hit
-    where no state is left). Returns (D,) bool: samples whose states changed under some presentation."""
+    where no state is left). known (Pp, D): what earlier calls found clear (a state, ALL_CLEAR, or -1), updated in
+    place, so that a rerun checks only the samples whose state changed. Returns (D,) bool: samples whose states
+    changed under some presentation."""
     n_pres, n_dense = valid.shape[:2]
     affected = np.zeros(n_dense, bool)
     f2n = cell.flange_to_nozzle()
     for p in range(n_pres):
-        idx = np.flatnonzero(valid[p].any(-1))
+        idx = np.flatnonzero(valid[p].any(-1) & (known[p] != ALL_CLEAR) & (known[p] != states[p]))
         if len(idx) == 0:
             continue
         q = cands[p, idx, states[p, idx]].astype(np.float64)
-        bad = idx[body_hits(cell.robot, f2n, mesh, q, to_part[p, idx]).any(1)]
+        hit = body_hits(cell.robot, f2n, mesh, q, to_part[p, idx]).any(1)
+        known[p, idx[~hit]] = states[p, idx[~hit]]
+        bad = idx[hit]
         if len(bad) == 0:
             continue
         affected[bad] = True
+        known[p, bad] = ALL_CLEAR
         i, s = np.nonzero(valid[p, bad])
         hits = body_hits(cell.robot, f2n, mesh, cands[p, bad[i], s].astype(np.float64), to_part[p, bad[i]])
         valid[p, bad[i[hits.any(1)]], s[hits.any(1)]] = False

@@ -98,10 +98,11 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
     states = np.zeros((n_pres, n_dense), int)
     solve(range(n_paths))
     hit_link = np.full((n_pres, n_dense), -1, np.int8)
+    known = np.full((n_pres, n_dense), -1)
     if mesh is not None and n_dense:
         to_part = base_to_part(cell, part_to_base, track)                      # (Pp, D, 4, 4)
         for _ in range(COLLISION_ROUNDS):    # the rerun may pick states not checked yet: check again
-            affected = drop_colliding_states(cell, mesh, cands, valid, states, to_part, hit_link)
+            affected = drop_colliding_states(cell, mesh, cands, valid, states, to_part, hit_link, known)
             if not affected.any():
                 break
             resolve(affected)
