@@ -4,18 +4,14 @@ import json
 import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from helpers import ocmg
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 NAMES = ["my pièce 零件.obj", "..obj", "a;b $(touch PWNED) `touch PWNED` & x|y > 'q' \"d\" [bold]m.obj"]
 
-
-def ocmg(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "ocmg", "run", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, timeout=600)
 
 
 def test_awkward_part_file_names(tmp_path):
@@ -26,7 +22,7 @@ def test_awkward_part_file_names(tmp_path):
         shutil.copy(EXAMPLES / "parts" / "cabinet.obj", (other if name == "-rf.obj" else parts) / name)
         shutil.copy(EXAMPLES / "paths" / "cabinet.txt", paths / f"{Path(name).stem}.txt")
     # A folder of them, and a file with a leading dash on the command line after `--` (not an option then).
-    result = ocmg("--paths", paths, "--out", out, "--no-simulate", "--jobs", "2", "--", parts, "-rf.obj",
+    result = ocmg("run", "--paths", paths, "--out", out, "--no-simulate", "--jobs", "2", "--", parts, "-rf.obj",
                   cwd=other)
     assert result.returncode == 0, result.stdout + result.stderr
     assert not list(tmp_path.rglob("PWNED")), "a file name was run by a shell"
@@ -55,7 +51,7 @@ def small_disk(tmp_path):
 
 
 def run_part(out, *extra):
-    return ocmg(EXAMPLES / "parts" / "cabinet.obj", "--paths", EXAMPLES / "paths", "--out", out, "--no-simulate",
+    return ocmg("run", EXAMPLES / "parts" / "cabinet.obj", "--paths", EXAMPLES / "paths", "--out", out, "--no-simulate",
                 *extra)
 
 

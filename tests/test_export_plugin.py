@@ -4,7 +4,6 @@ config; their real outputs go through the language checks."""
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -16,13 +15,10 @@ import trimesh
 from ocmg.exporters.paintnet_offline import trajectory_bytes
 from ocmg.paths import Paths
 from test_export_grammars import check_fanuc, check_krl, check_urscript
+from helpers import ocmg
 
 PLUGIN = Path(__file__).resolve().parents[1] / "examples" / "exporter-plugin"
 
-
-def ocmg(*args):
-    return subprocess.run([sys.executable, "-m", "ocmg", *map(str, args)], capture_output=True, text=True,
-                          timeout=600, env=dict(os.environ, COLUMNS="300"))
 
 
 @pytest.fixture(scope="module")

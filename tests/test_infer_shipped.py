@@ -2,22 +2,18 @@
 and `ocmg predict` use it when no --model is given. Skipped while no model is shipped (pipeline/models/*.md says why);
 the same resolution on a model folder made in the test is covered by test_infer.py."""
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 from ocmg.infer import load_planner
 import pytest
 
 from ocmg.models import DEFAULT_MODEL, MODELS_DIR, installed_models, resolve_model
+from helpers import ocmg
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 pytestmark = pytest.mark.skipif(not (MODELS_DIR / f"{DEFAULT_MODEL}.pt").is_file(),
                                 reason=f"no {DEFAULT_MODEL}.pt shipped in {MODELS_DIR}")
 
-
-def ocmg(*args):
-    return subprocess.run([sys.executable, "-m", "ocmg", *map(str, args)], capture_output=True, text=True)
 
 
 def test_the_default_model_is_installed_small_and_listed():

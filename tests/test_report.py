@@ -4,23 +4,18 @@ loaded from outside the file)."""
 import io
 import json
 import shutil
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
 import numpy as np
 import pytest
+from helpers import ocmg
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 HOSTILE = "<img src=x onerror=alert(1)>&co"  # a legal file name that is markup
 BROKEN = "<script>alert(2)<script>"
 
-
-def ocmg(*args):
-    return subprocess.run([sys.executable, "-m", "ocmg", *map(str, args)], capture_output=True, text=True,
-                          timeout=600)
 
 
 @pytest.fixture(scope="module")

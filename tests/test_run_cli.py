@@ -1,8 +1,6 @@
 """`ocmg run` end to end through the real command line on real files: outputs, resume, refusal, bad parts."""
 import csv
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,16 +9,13 @@ import pytest
 from ocmg.data.paintnet import read_trajectory
 from ocmg.exporters.paintnet_offline import trajectory_bytes
 from ocmg.data.synth.cuboids import generate_cuboids
+from helpers import ocmg
 
 WAYPOINT_COLUMNS = ("path_id,point_index,time_s,x_mm,y_mm,z_mm,ax,ay,az,speed_mm_s,spray,presentation,track_mm,"
                     "j1_deg,j2_deg,j3_deg,j4_deg,j5_deg,j6_deg").split(",")
 SUMMARY_KEYS = {"part", "n_paths", "path_length_mm", "spray_time_s", "cycle_time_s", "coverage", "reachable",
                 "unreachable_poses", "model", "config_sha256"}
 
-
-def ocmg(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "ocmg", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, timeout=600)
 
 
 @pytest.fixture(scope="module")
