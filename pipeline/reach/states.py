@@ -78,19 +78,9 @@ def path_states(cands: np.ndarray, valid: np.ndarray, weights: np.ndarray, wrap:
         norms = (feats ** 2).sum(-1)
         unary = POSTURE_WEIGHT_S2 * posture(c[:, b0:b1], limits, home)
         unary = np.where(v[:, b0:b1], unary, np.inf).astype(np.float32)
-        if have_prev.all() and any_valid[:, b0:b1].all():
-            # every presentation has a valid state at every sample: the step products of the block at once
-            cross = np.concatenate([(feats[:, 0] @ last_t)[:, None], feats[:, 1:] @ twice_t[:, :-1]], axis=1)
-            for k in range(b1 - b0):
-                # total[p, state, previous] = cost + |last|^2 + |f|^2 - 2 f.last (|f|^2 added after the min)
-                total = (cost + last_norm)[:, None, :] - cross[:, k]
-                back[b0 + k] = total.argmin(2)
-                cost = np.maximum(total.min(2) + norms[:, k], 0.0) + unary[:, k]
-                last_norm = norms[:, k]
-            last_t = twice_t[:, -1]
-            continue
         for i in range(b0, b1):
             f = feats[:, i - b0]
+            # total[p, state, previous] = cost + |last|^2 + |f|^2 - 2 f.last (|f|^2 added after the min)
             total = (cost + last_norm)[:, None, :] - f @ last_t
             arg = total.argmin(2)
             new = total.min(2) + norms[:, i - b0]
