@@ -45,8 +45,7 @@ REPAIR_TILTS_DEG = (0.0, 25.0, 45.0, 65.0, 80.0)  # per-face directions of the l
 class RepairConfig:
     """target: absolute coverage of the paintable exterior at which repair stops. rounds: at most this many.
     max_paths: at most this many repair paths per round, for the largest patches first. min_visible: a direction is
-    tried for a patch when the nozzle sees at least this fraction of the patch's area from it. A round whose paths
-    do not raise the coverage (more paint also raises the relative target) is dropped."""
+    tried for a patch when the nozzle sees at least this fraction of the patch's area from it."""
 
     target: float = 0.97
     rounds: int = 3
@@ -183,9 +182,10 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, sim: SimConfig, gun
     reaches of them.
 
     Each round a patch has a few candidate rasters (one per tilt, round_directions); with a screen the one painting
-    most of the patch is kept (without, the least tilted). A round whose paint does not raise the coverage (more
-    paint also raises a relative target) is dropped. Returns (added: [Paths kept per round], coverage after the
-    rounds, rounds log, exhausted (F,) bool: faces whose patch had no direction left)."""
+    most of the patch is kept (without, the least tilted), largest patch first, and only when it raises the coverage
+    (more paint also raises a relative target: on a small part a patch's overspray can lower it). Returns (added:
+    [Paths kept per round], coverage after the rounds, rounds log, exhausted (F,) bool: faces whose patch had no
+    direction left)."""
     fz = floor_z(surface, sim.floor)
     tries = np.zeros(surface.n_faces, int)  # rounds already tried for the patch holding each face
     resorted = np.zeros(surface.n_faces, bool)  # the patch had its per-face last resort
@@ -221,22 +221,21 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, sim: SimConfig, gun
         if not offers:
             break
         reached = screen([candidates for _, candidates in offers]) if screen is not None else [None] * len(offers)
-        runs, laid = [], np.zeros(surface.n_faces)
+        runs, laid, after, dropped = [], np.zeros(surface.n_faces), current, 0
         for (faces, candidates), mine in zip(offers, reached):
             chosen, film = _choose(surface, faces, candidates, mine, thickness, current.target_um, sim)
-            runs, laid = runs + chosen, laid + film
+            trial = coverage_figures(surface, thickness + laid + film, sim) if chosen else after
+            if trial.absolute_coverage > after.absolute_coverage:  # kept only where it raises the coverage
+                runs, laid, after = runs + chosen, laid + film, trial
+            else:
+                dropped += 1
         kept = Paths.from_list(runs)
         rounds.append({"round": r + 1, "patches": len(offers), "candidates": sum(len(c) for _, c in offers),
-                       "paths_kept": kept.n_paths})
-        if kept.n_paths == 0:
-            continue
-        trial = coverage_figures(surface, thickness + laid, sim)
-        rounds[-1]["coverage"] = round(trial.absolute_coverage, 4)
-        if trial.absolute_coverage <= current.absolute_coverage:
-            rounds[-1]["paths_kept"] = 0
-            continue
-        thickness, current = thickness + laid, trial
-        added.append(kept)
+                       "patches_dropped": dropped, "paths_kept": kept.n_paths,
+                       "coverage": round(after.absolute_coverage, 4)})
+        if kept.n_paths:
+            thickness, current = thickness + laid, after
+            added.append(kept)
     return added, current, rounds, exhausted
 
 
