@@ -163,9 +163,32 @@ def realparts_poses(args):
               f"{log['patches_left']['area_mm2']:.0f} | |", flush=True)
 
 
-def _part_row(f: Path, out: Path, seconds: float) -> str:
-    """One table row of a part run by `ocmg run` into `out`: size, coverage before/after repair, paths (added),
-    unreachable poses, area left, stage seconds, and why coverage stays below 95 % where the summary says."""
+def _seen_coverage(f: Path, report: Path, tilt_deg: float = 45.0) -> str:
+    """Coverage of the part of the exterior the gun sees at most tilt_deg off the surface normal, with the nozzle at
+    its stand-off and above the floor (from the run's report.npz): what the paint can reach at a useful incidence."""
+    from ocmg.ingest import ingest
+    from ocmg.raster import RasterConfig, floor_z
+    from ocmg.raster.regions import sprayable_sides
+
+    data = np.load(report)
+    surface = PaintSurface(ingest(f).mesh, SIM)
+    if surface.n_faces != len(data["exterior"]):
+        return "-"
+    tilts = tuple(t for t in RasterConfig().tilts_deg if t <= tilt_deg)
+    sides = sprayable_sides(surface, GUN.standoff_mm, floor_z(surface, SIM.floor), tilts, RasterConfig().azimuths,
+                            RasterConfig().behind * GUN.standoff_mm)
+    seen = np.zeros(surface.n_faces, bool)
+    seen[sides.face] = True
+    area = surface.areas_mm2
+    ext = data["exterior"].astype(bool)
+    share = area[ext & seen].sum() / area[ext].sum()
+    covered = 1 - area[ext & seen & data["uncovered"].astype(bool)].sum() / max(area[ext & seen].sum(), 1e-9)
+    return f"{covered:.4f} ({100 * share:.0f} %)"
+
+
+def _part_row(f: Path, out: Path) -> str:
+    """One table row of a part run by `ocmg run` into `out`: size, coverage before/after repair, coverage of the
+    exterior seen at <= 45 deg (and its share), paths (added), unreachable poses, area left, stage seconds."""
     from ocmg.ingest import IngestError, ingest
 
     try:
@@ -175,52 +198,54 @@ def _part_row(f: Path, out: Path, seconds: float) -> str:
     manifest = json.loads((out / "manifest.json").read_text())
     p = manifest["parts"][0]
     if p["status"] != "done":
-        return f"| {f.name} | {size} | {p['status']} | | | | | | {seconds:.0f} | {p['message'][:120]} |"
+        return f"| {f.name} | {size} | {p['status']} | | | | | | | | {p['message'][:120]} |"
     s = json.loads((out / p["folder"] / "summary.json").read_text())
     r = s.get("repair") or {}
     sec = s["seconds"]
     before = "-" if s["coverage"] is None else f"{r.get('coverage_before', s['coverage']):.4f}"
     after = "-" if s["coverage"] is None else f"{s['coverage']:.4f}"
+    report = out / p["folder"] / "report.npz"
+    seen = _seen_coverage(f, report) if s["coverage"] is not None and report.is_file() else "-"
     note = "; ".join(x for x in s["problems"] if x.startswith("coverage not simulated"))[:120]
     left = (r.get("patches_left") or {}).get("area_mm2", "-")
-    return (f"| {f.name} | {size} | done | {before} | {after} | {s['n_paths']} ({r.get('paths_added', 0)}) | "
-            f"{s['unreachable_poses']} | {left} | {seconds:.0f} (plan {sec.get('plan', 0):.0f}, reach "
-            f"{sec.get('reach', 0):.0f}, retime {sec.get('retime', 0):.0f}, repair {sec.get('repair', 0):.0f}) | "
-            f"{note} |")
+    return (f"| {f.name} | {size} {s['units']} | done | {before} | {after} | {seen} | "
+            f"{s['n_paths']} ({r.get('paths_added', 0)}) | {s['unreachable_poses']} | {left} | "
+            f"{sum(sec.values()):.0f} (plan {sec.get('plan', 0):.0f}, reach {sec.get('reach', 0):.0f}, retime "
+            f"{sec.get('retime', 0):.0f}, repair {sec.get('repair', 0):.0f}) | {note} |")
 
 
 def realparts(args):
     """`ocmg run --planner raster` (repair on) on every real part file, one part per run so that each row prints
-    as soon as its part is done; outputs in --out/<file stem>/."""
+    as soon as its part is done; outputs in --out/<file stem>/. With --table, only the table of a finished --out."""
     if args.poses:
         return realparts_poses(args)
     from ocmg.ingest import find_part_files
 
     out = Path(args.out or tempfile.mkdtemp(prefix="ocmg_bench_real_"))
     print(f"ocmg run --planner raster per part file of {args.dir}; outputs in {out}")
-    print("| part | size mm | status | coverage before repair | after repair | paths (added) | unreachable poses | "
-          "left uncovered mm^2 | seconds | note |")
-    print("|---|---|---|---|---|---|---|---|---|---|", flush=True)
+    print("| part | size mm (units read) | status | coverage before repair | after repair | after, of the exterior "
+          "seen at <= 45 deg (its share) | paths (added) | unreachable poses | left uncovered mm^2 | seconds | "
+          "note |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
     files = [f for f in find_part_files([Path(args.dir)]) if not args.only or any(k in f.name for k in args.only)]
     for f in files:
         part_out = out / f.stem
-        cmd = [sys.executable, "-m", "ocmg", "run", str(f), "--planner", "raster", "--out", str(part_out), "--force"]
-        t = time.perf_counter()
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                start_new_session=True)  # its own process group: a timeout ends its workers too
-        try:
-            stdout, stderr = proc.communicate(timeout=args.part_timeout)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.communicate()
-            print(f"| {f.name} | | timed out | | | | | | > {args.part_timeout:.0f} | |", flush=True)
-            continue
-        seconds = time.perf_counter() - t
+        if not args.table:
+            cmd = [sys.executable, "-m", "ocmg", "run", str(f), "--planner", "raster", "--out", str(part_out),
+                   "--force"]
+            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                    start_new_session=True)  # its own process group: a timeout ends its workers too
+            try:
+                stdout, stderr = proc.communicate(timeout=args.part_timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.communicate()
+                print(f"| {f.name} | | timed out | | | | | | | > {args.part_timeout:.0f} | |", flush=True)
+                continue
         if not (part_out / "manifest.json").is_file():
-            print(f"| {f.name} | | exit {proc.returncode} | | | | | | {seconds:.0f} | "
-                  f"{(stderr or stdout).strip()[-120:]} |", flush=True)
+            print(f"| {f.name} | | no output | | | | | | | | |", flush=True)
             continue
-        print(_part_row(f, part_out, seconds), flush=True)
+        print(_part_row(f, part_out), flush=True)
 
 
 def main():
@@ -235,6 +260,7 @@ def main():
     ap.add_argument("--out", help="folder for generated data and outputs (default: a temporary one)")
     ap.add_argument("--only", nargs="*", help="realparts: only files whose name contains one of these")
     ap.add_argument("--part-timeout", type=float, default=1800, help="realparts: seconds per part (default 1800)")
+    ap.add_argument("--table", action="store_true", help="realparts: only the table of the runs already in --out")
     args = ap.parse_args()
     {"timing": timing, "synthetic": synthetic, "eval": evaluation, "realparts": realparts}[args.what](args)
 
