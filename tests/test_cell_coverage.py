@@ -160,14 +160,16 @@ def test_a_4500_mm_part_is_reached_everywhere_from_a_linear_track(tmp_path):
 CAR_CELL = Path(__file__).resolve().parents[1] / "examples" / "cells" / "car_track.toml"
 
 
-@pytest.fixture(scope="module")
-def car_run(tmp_path_factory):
-    """A car-sized box (4500 x 1800 x 1400) through examples/cells/car_track.toml with `ocmg run --no-simulate`. For
-    speed every third of the 100 mm passes is kept, counted from each face's lower edge: the hardest passes of the
-    full raster stay (on the sides and ends 50 mm above the part's lowest point, on the roof 50 mm beside its centre
-    line, 850 mm in from the side). -> the summary."""
-    root = tmp_path_factory.mktemp("car")
-    parts, paths = root / "parts", root / "paths"
+def test_a_car_sized_box_is_painted_everywhere_from_the_car_track_cell(tmp_path):
+    """A car-sized box (4500 x 1800 x 1400) through examples/cells/car_track.toml with `ocmg run --no-simulate`: no
+    unreachable pose, no skipped path, no painting sample with the robot in the part, and every pose of the raster
+    (10 mm apart, not only those RDP keeps at the ends of each straight pass) within 10 mm of a sample the program
+    sprays at. For speed every third of the 100 mm passes is kept, counted from each face's lower edge: the hardest
+    passes of the full raster stay (on the sides and ends 50 mm above the part's lowest point, on the roof 50 mm
+    beside its centre line, 850 mm in from the side)."""
+    from scipy.spatial import cKDTree
+
+    parts, paths = tmp_path / "parts", tmp_path / "paths"
     parts.mkdir(), paths.mkdir()
     mesh = box_mesh((4500, 1800, 1400))
     mesh.export(parts / "car.stl")
@@ -176,23 +178,21 @@ def car_run(tmp_path_factory):
     sides = raster.positions_mm[raster.path_ids > 0]
     assert np.abs(roof[:, 1]).min() == pytest.approx(50.0) and sides[:, 2].min() == pytest.approx(50.0)
     (paths / "car.txt").write_bytes(trajectory_bytes(raster))
-    res = ocmg("run", parts, "--paths", paths, "--out", root / "out", "--units", "mm", "--no-simulate",
+    res = ocmg("run", parts, "--paths", paths, "--out", tmp_path / "out", "--units", "mm", "--no-simulate",
                "--cell", CAR_CELL)
     assert res.returncode == 0, res.stdout + res.stderr
-    return json.loads((root / "out" / "car" / "summary.json").read_text())
-
-
-def test_a_car_sized_box_is_reached_everywhere_from_the_car_track_cell(car_run):
-    s = car_run
+    s = json.loads((tmp_path / "out" / "car" / "summary.json").read_text())
     assert s["unreachable_poses"] == 0 and s["reachable"], s["unreachable"]
-    assert not any("skipped" in p for p in s["problems"]), s["problems"]
+    assert not any("skipped" in p or "not painted" in p for p in s["problems"]), s["problems"]
+    assert not any(p.startswith("path") and "hits the part" in p for p in s["problems"]), s["problems"]
     pl = s["placement"]
     assert pl["height_mm"] == 300.0 and abs(abs(pl["yaw_deg"]) - 90.0) < 1e-6, pl    # long side along the rail
-    assert 500.0 - 1e-6 <= pl["distance_mm"] - 900.0 <= 600.0 + 1e-6, pl              # gap within the declared range
-
-
-@pytest.mark.xfail(strict=True, reason="reach returns pieces from its last collision round unchecked "
-                                       "(.notes/request-lead.md, car 1)")
-def test_the_car_cell_program_paints_with_no_robot_link_in_the_part(car_run):
-    problems = car_run["problems"]
-    assert not any(p.startswith("path") and "hits the part" in p for p in problems), problems
+    assert 550.0 - 1e-6 <= pl["distance_mm"] - 900.0 <= 650.0 + 1e-6, pl              # gap within the declared range
+    csv = tmp_path / "out" / "car" / "waypoints.csv"
+    header = csv.read_text().splitlines()[0].split(",")
+    table = np.loadtxt(csv, delimiter=",", skiprows=1)
+    sprayed = table[table[:, header.index("spray")] == 1][:, [header.index(k) for k in ("x_mm", "y_mm", "z_mm")]]
+    gap_mm, _ = cKDTree(sprayed).query(raster.positions_mm)
+    assert gap_mm.max() <= 10.0, [(int(p), float(gap_mm[raster.path_ids == p].max())) for p in range(5)]
+    presentations = set(table[:, header.index("presentation")].astype(int)) - {-1}
+    assert presentations == {0, 1, 2, 3}                                  # both sides, table down and lifted

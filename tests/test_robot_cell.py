@@ -84,6 +84,9 @@ def test_default_cell_file_equals_builtin_default():
     ("[track]\naxis_xy = [0, 0]\n", "track.axis_xy"),
     ("[part]\nheight_range_mm = [500, 100]\n", "part.height_range_mm"),
     ("[part]\ndistance_range_mm = [-100, 500]\n", "part.distance_range_mm"),
+    ("[presentation]\nlifts_mm = []\n", "presentation.lifts_mm"),
+    ("[presentation]\nlifts_mm = [0, -200]\n", "presentation.lifts_mm"),
+    ("[presentation]\nkind = \"fixed\"\nlifts_mm = [0, 500]\n", "presentation.lifts_mm"),
     ("[part]\ndistance_range_mm = [500, 600]\n[presentation]\naxis_xy_mm = [1800, 0]\n", "part.distance_range_mm"),
     ("[robot_base]\nheight_mm = -3\n", "robot_base.height_mm"),
 ])
@@ -247,3 +250,18 @@ def test_auto_placement_keeps_the_part_within_the_declared_distance_from_the_rob
         corners = np.array([[x, y, 0.0, 1.0] for x in (-200.0, 200.0) for y in (-150.0, 150.0)])
         nearest = min(np.hypot(*(T @ c)[:2]) for T in cell.part_to_base(bounds, placement) for c in corners)
         assert lo - 1e-6 <= nearest and placement.distance_mm - 250.0 <= hi + 1e-6, (lo, hi, nearest, placement)
+
+
+def test_a_lifting_turntable_presents_every_angle_at_every_lift(tmp_path):
+    f = tmp_path / "lift.toml"
+    f.write_text('[presentation]\nkind = "turntable"\nangles_deg = [0.0, 180.0]\nlifts_mm = [0.0, 750.0]\n')
+    cell = load_cell(f)
+    bounds = np.array([[-300.0, -100.0, 0.0], [300.0, 100.0, 400.0]])
+    T = cell.part_to_base(bounds)
+    assert cell.presentation.count == 4 and T.shape == (4, 4, 4)
+    corner = np.array([300.0, 100.0, 0.0, 1.0])
+    down, turned, up, up_turned = (t @ corner for t in T)
+    np.testing.assert_allclose(up - down, [0, 0, 750.0, 0], atol=1e-9)               # lifted, not moved sideways
+    np.testing.assert_allclose(up_turned - turned, [0, 0, 750.0, 0], atol=1e-9)
+    centre = T[0] @ [0.0, 0.0, 0.0, 1.0]
+    np.testing.assert_allclose(turned[:2] - centre[:2], -(down[:2] - centre[:2]), atol=1e-9)   # half a turn

@@ -122,17 +122,21 @@ class ReachConfig:
 @dataclass(frozen=True)
 class PresentationConfig:
     """kind "turntable": angles_deg about a vertical axis at axis_xy_mm (None: through the placed part's bounding-box
-    centre); kind "stations": one transform per station; kind "fixed": the part stays where it is placed."""
+    centre), at each of lifts_mm (a lifting turntable raises the part by that much; presentations run through the
+    angles at the first lift, then at the next); kind "stations": one transform per station; kind "fixed": the part
+    stays where it is placed."""
 
     kind: str = "turntable"
     angles_deg: tuple[float, ...] = (0.0, 90.0, 180.0, 270.0)
     axis_xy_mm: tuple[float, float] | None = None
+    lifts_mm: tuple[float, ...] = (0.0,)
     stations: tuple[Station, ...] = ()
     index_time_s: float = 4.0
 
     @property
     def count(self) -> int:
-        return {"turntable": len(self.angles_deg), "stations": len(self.stations), "fixed": 1}[self.kind]
+        return {"turntable": len(self.angles_deg) * len(self.lifts_mm), "stations": len(self.stations),
+                "fixed": 1}[self.kind]
 
 
 @lru_cache(maxsize=32)
@@ -275,9 +279,10 @@ class CellConfig:
             axis = placed[:3, :3] @ ((np.asarray(bounds_mm[0]) + np.asarray(bounds_mm[1])) / 2) + placed[:3, 3]
             axis[2] = 0.0
         out = []
-        for angle in pres.angles_deg:
-            spin = pose_matrix(axis, (0.0, 0.0, angle)) @ pose_matrix(-axis, (0.0, 0.0, 0.0))
-            out.append(spin @ placed)
+        for lift in pres.lifts_mm:
+            for angle in pres.angles_deg:
+                spin = pose_matrix(axis + [0.0, 0.0, lift], (0.0, 0.0, angle)) @ pose_matrix(-axis, (0.0, 0.0, 0.0))
+                out.append(spin @ placed)
         return np.stack(out)
 
     def to_dict(self) -> dict:
@@ -469,13 +474,14 @@ def cell_from_dict(data: dict, source: str = "<cell>", relative_to: Path | None 
                                                  reach_t["wrist_singularity_deg"], nonneg=True)
 
     pres_t = _table(source, data, "presentation")
-    _only(source, pres_t, "presentation.", {"kind", "angles_deg", "axis_xy_mm", "stations", "index_time_s"})
+    _only(source, pres_t, "presentation.", {"kind", "angles_deg", "axis_xy_mm", "lifts_mm", "stations",
+                                            "index_time_s"})
     kind = pres_t.get("kind", "turntable")
     if kind not in ("turntable", "stations", "fixed"):
         _fail(source, "presentation.kind", f"must be \"turntable\", \"stations\" or \"fixed\", got {kind!r}")
     pres = dict(kind=kind)
-    own = {"turntable": {"angles_deg", "axis_xy_mm"}, "stations": {"stations"}, "fixed": set()}[kind]
-    for key in ("angles_deg", "axis_xy_mm", "stations"):
+    own = {"turntable": {"angles_deg", "axis_xy_mm", "lifts_mm"}, "stations": {"stations"}, "fixed": set()}[kind]
+    for key in ("angles_deg", "axis_xy_mm", "lifts_mm", "stations"):
         if key in pres_t and key not in own:
             _fail(source, f"presentation.{key}", f"not used with kind = \"{kind}\"")
     if "angles_deg" in pres_t:
@@ -485,6 +491,11 @@ def cell_from_dict(data: dict, source: str = "<cell>", relative_to: Path | None 
         pres["angles_deg"] = tuple(_number(source, "presentation.angles_deg", a) for a in angles)
     if "axis_xy_mm" in pres_t:
         pres["axis_xy_mm"] = _vector(source, "presentation.axis_xy_mm", pres_t["axis_xy_mm"], 2)
+    if "lifts_mm" in pres_t:
+        lifts = pres_t["lifts_mm"]
+        if not isinstance(lifts, list) or not lifts:
+            _fail(source, "presentation.lifts_mm", f"must be a non-empty list of numbers, got {lifts!r}")
+        pres["lifts_mm"] = tuple(_number(source, "presentation.lifts_mm", h, nonneg=True) for h in lifts)
     if kind == "stations":
         stations = pres_t.get("stations")
         if not isinstance(stations, list) or not stations:
