@@ -53,6 +53,21 @@ def test_a_path_that_drives_the_forearm_through_a_wall_is_caught():
     assert not traj.spray.any() and any("skipped" in p for p in traj.problems)
 
 
+def test_postures_of_the_last_rerun_are_checked_too(monkeypatch):
+    """When the body-check reruns run out, the postures the last one chose still get checked: a hitting one makes
+    its pose unreachable (reported as a hit) rather than going into the program. Forced here with no reruns at all
+    on the wall of the test above."""
+    import ocmg.reach.solve as solve
+
+    monkeypatch.setattr(solve, "COLLISION_ROUNDS", 0)
+    wall = trimesh.creation.box((40.0, 1200.0, 1600.0), trimesh.transformations.translation_matrix((0, 0, 800.0)))
+    cell = replace(default_cell(), presentation=FIXED, placement="fixed", part_position_mm=(800.0, 0.0, -486.5))
+    paths = Paths.from_list([stroke([20.0, -150.0, 950.0], [20.0, 150.0, 950.0], [-1.0, 0.0, 0.0])])
+    seen = reach(paths, cell, wall.bounds, wall)
+    assert not seen.reachable.any() and not seen.pieces
+    assert all("hits the part" in why for _, _, why in seen.unreachable)
+
+
 def test_a_program_has_no_collision_at_any_sample():
     """Painting two opposite sides of a box: the straight air move between them would sweep the gun through the
     box; the program routes around it and no sample has any link in the part."""

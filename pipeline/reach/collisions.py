@@ -50,3 +50,18 @@ def drop_colliding_states(cell: CellConfig, mesh, cands, valid, states, to_part,
         for g in gone:
             hit_link[p, g] = first.get(int(g), 0)
     return affected
+
+
+def drop_colliding_samples(cell: CellConfig, mesh, cands, valid, states, to_part, hit_link, known) -> None:
+    """The last check, with no rerun after it: a sample whose chosen state hits the part becomes unreachable from
+    that presentation (all its states dropped, hit_link set), so that no unchecked posture goes into a piece."""
+    f2n = cell.flange_to_nozzle()
+    for p in range(valid.shape[0]):
+        idx = np.flatnonzero(valid[p].any(-1) & (known[p] != ALL_CLEAR) & (known[p] != states[p]))
+        if len(idx) == 0:
+            continue
+        hits = body_hits(cell.robot, f2n, mesh, cands[p, idx, states[p, idx]].astype(np.float64), to_part[p, idx])
+        bad = hits.any(1)
+        valid[p, idx[bad]] = False
+        hit_link[p, idx[bad]] = np.argmax(hits[bad], axis=1)
+        known[p, idx[~bad]] = states[p, idx[~bad]]

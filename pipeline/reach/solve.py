@@ -9,7 +9,7 @@ from ..robot.cell import CellConfig, Placement
 from ..robot.ik import candidates, reason_text
 from ..robot.opw import rot_z
 from ..robot.placement import choose_placement
-from .collisions import base_to_part, drop_colliding_states
+from .collisions import base_to_part, drop_colliding_samples, drop_colliding_states
 from .pieces import MAX_STEP_DEG, extend, presentation_plan, runs, smooth_piece, unwrap_path
 from .result import Piece, Reach
 from .samples import densify, reference_frames
@@ -17,7 +17,7 @@ from .states import path_states, windows, wrapping_joints
 
 COLLISION = 9          # reason code: the robot body hits the part (robot.ik codes are 0..8)
 BELOW = 10             # reason code: the gun would be below the part's lowest point, inside its support
-COLLISION_ROUNDS = 4   # body check -> drop hitting states -> rerun the programme, at most this often
+COLLISION_ROUNDS = 12  # body check -> drop hitting states -> rerun the programme, at most this often
 RESOLVE_MARGIN = 30    # the rerun covers this many samples either side of the samples whose states were dropped
 
 
@@ -106,6 +106,8 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
             if not affected.any():
                 break
             resolve(affected)
+        else:                                # the last rerun's states are unchecked: where they hit, unreachable
+            drop_colliding_samples(cell, mesh, cands, valid, states, to_part, hit_link, known)
     ok = valid.any(-1)                                                           # (Pp, D)
     reasons[(~ok) & (hit_link >= 0)] = COLLISION
 
