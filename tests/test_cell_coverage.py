@@ -187,7 +187,7 @@ def test_a_car_sized_box_is_painted_everywhere_from_the_car_track_cell(tmp_path)
     assert not any(p.startswith("path") and "hits the part" in p for p in s["problems"]), s["problems"]
     pl = s["placement"]
     assert pl["height_mm"] == 300.0 and abs(abs(pl["yaw_deg"]) - 90.0) < 1e-6, pl    # long side along the rail
-    assert 550.0 - 1e-6 <= pl["distance_mm"] - 900.0 <= 650.0 + 1e-6, pl              # gap within the declared range
+    assert 550.0 - 1e-6 <= pl["distance_mm"] - 900.0 <= 600.0 + 1e-6, pl              # gap within the declared range
     csv = tmp_path / "out" / "car" / "waypoints.csv"
     header = csv.read_text().splitlines()[0].split(",")
     table = np.loadtxt(csv, delimiter=",", skiprows=1)
