@@ -25,7 +25,7 @@ from .data.paintnet import read_trajectory
 from .export import ExportPlan, Program, export, plan_exports
 from .ingest import IngestConfig, IngestError, Part, ingest, safe_name
 from .paths import Paths
-from .raster import RasterConfig, plan_raster
+from .raster import RasterConfig, plan_raster, planning_surface
 from .reach import reach
 from .repair import RepairConfig, repair
 from .retime import retime, verify
@@ -108,8 +108,10 @@ def plan_paths(part: Part, settings: RunSettings, surface: PaintSurface | None =
     """Part -> painting paths in the part frame (mm), from the planner or from ready-made paths. The raster planner
     plans on `surface`, the part's paintable exterior."""
     if settings.planner == "raster":
-        if surface is None:
+        if part.mesh is None:
             raise ValueError("the raster planner needs the part's surface: give a mesh, not a point cloud")
+        if surface is None:  # too large to simulate: planned on a coarser subdivision
+            surface = planning_surface(part.mesh, settings.sim)
         return plan_raster(surface, settings.cell.tool.gun, settings.sim.floor, settings.sim.pose_spacing_mm,
                            settings.raster)
     if settings.paths_dir is not None:

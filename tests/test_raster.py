@@ -96,3 +96,19 @@ def test_raster_plan_covers_the_paintable_exterior(name):
     coverage = simulate_paths(surface, paths, SIM)
     assert coverage.absolute_coverage >= 0.97, (name, info)
     assert info["n_paths"] == paths.n_paths >= 1
+
+
+def test_a_part_too_large_to_simulate_is_planned_on_a_coarser_surface():
+    """A 6 m wall with a face limit of 20,000: at the simulator's 25 mm edges it needs more; the planner still plans
+    it (on coarser faces), its passes over the whole front."""
+    from ocmg.data.synth.raster import box
+    from ocmg.raster import planning_surface
+
+    wall = box([-3000, -50, 0], [3000, 50, 2000])
+    with pytest.raises(ValueError, match="max_edge_mm"):
+        PaintSurface(wall, SimConfig(floor=True, max_faces=20_000))
+    surface = planning_surface(wall, SIM, max_faces=20_000)
+    assert 0 < surface.n_faces <= 20_000
+    paths, info = plan_raster(surface, SIM.gun, True, SIM.pose_spacing_mm)
+    front = paths.positions_mm[paths.approach[:, 1] > 0.9]  # sprayed towards +y: the -y face
+    assert info["sprayable_fraction"] > 0.99 and np.ptp(front[:, 0]) > 5800 and np.ptp(front[:, 2]) > 1700

@@ -8,12 +8,13 @@ choices, in units of the footprint where they scale with it.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
+import trimesh
 
 from ..paths import Paths
-from ..simulate import GunConfig, PaintSurface
+from ..simulate import GunConfig, PaintSurface, SimConfig
 from .order import join, serpentine, tour
 from .passes import even_pitch_mm, region_passes
 from .regions import find_regions, sprayable_sides
@@ -58,6 +59,20 @@ class RasterConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+def planning_surface(mesh: trimesh.Trimesh, sim: SimConfig, max_faces: int = 300_000) -> PaintSurface:
+    """The surface to plan on for a part too large to simulate at sim.max_edge_mm: faces subdivided to edges twice,
+    four times, ... as long until it holds at most max_faces. Planning needs the paintable exterior and what the
+    nozzle sees, not the small faces the deposition model evaluates."""
+    edge_mm = sim.max_edge_mm
+    while True:
+        try:
+            return PaintSurface(mesh, replace(sim, max_edge_mm=edge_mm, max_faces=max_faces))
+        except ValueError as err:
+            if "max_edge_mm" not in str(err):
+                raise
+            edge_mm *= 2
 
 
 def floor_z(surface: PaintSurface, floor: bool) -> float | None:
