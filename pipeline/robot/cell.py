@@ -164,9 +164,10 @@ class Placement:
 class CellConfig:
     """A robot painting cell. placement "auto": ocmg chooses a Placement per part (see robot.placement) with the
     part's lowest point height_range_mm above the floor and its nearest point distance_range_mm out from the robot
-    base axis (over every turntable index; unused with a fixed turntable axis); "fixed": part_position_mm/part_rotation_deg (part frame ->
-    base frame). base_height_mm: the robot base (its pedestal's top) above the floor. track: a linear 7th axis, or
-    None. hanging: the part hangs (its underside is paintable); else it stands on the turntable or fixture."""
+    base axis (at every turntable index; unused with a fixed turntable axis); "fixed": part_position_mm and
+    part_rotation_deg (part frame -> base frame). base_height_mm: the robot base (its pedestal's top) above the
+    floor. track: a linear 7th axis, or None. hanging: the part hangs (its underside is paintable); else it stands on
+    the turntable or fixture."""
 
     robot: RobotModel
     robot_ref: str

@@ -2,10 +2,11 @@
 
 A coordinate search over the distance of the part from the robot base axis (its nearest point within the cell's
 distance_range_mm), the height of its lowest point above the floor (within height_range_mm) and its turn about the
-vertical. Each candidate is scored by the
-share of (a subsample of) the densified path samples that some presentation reaches, with the cell's track
-following the gun (over every sample, so that its smoothing window spans the same length of path as in reach), using
-the vectorised IK search (robot.ik.candidates) on all candidates at once.
+vertical. Each candidate is scored by the share of (a subsample of) the densified path samples that some
+presentation reaches, with the cell's track following the gun (over every sample, so that its smoothing window spans
+the same length of path as in reach), using the vectorised IK search (robot.ik.candidates) on all candidates at once.
+The robot body is not checked here (reach does it), so a cell keeps the part out of the arm's way with
+distance_range_mm.
 """
 from __future__ import annotations
 
