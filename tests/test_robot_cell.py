@@ -233,8 +233,8 @@ def test_auto_placement_scores_a_long_part_with_the_track_following_as_in_reach(
 def test_auto_placement_keeps_the_part_within_the_declared_distance_from_the_robot():
     """distance_range_mm bounds the gap between the robot base axis and the part's nearest point: a small box that
     the search would bring close stays at least the declared minimum out, at every turntable index."""
-    from ocmg.reach import reference_frames
     from ocmg.paths import Paths
+    from ocmg.reach import reference_frames
     from ocmg.robot.cell import cell_from_dict
     from ocmg.robot.placement import choose_placement
 
