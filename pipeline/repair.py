@@ -247,7 +247,8 @@ class ThroughCell:
     plan's placement; where the robot reaches there less than `keep_share` of the poses of the patches' best
     candidates, it reaches the plan's paths together with the candidates, placement search included (placement
     "auto"), so that the part is placed for the program with its repair paths, not for the plan alone (a plan
-    without its top face stands the part too far away for the top). Every later reach keeps that placement."""
+    without its top face stands the part too far away for the top); the new placement is taken unless the robot
+    reaches less of the plan there. Every later reach keeps the placement."""
 
     def __init__(self, mesh: trimesh.Trimesh, cell: CellConfig, bounds: np.ndarray, rdp: RdpConfig, plan: Paths,
                  reached: Reach, coarse: float = 4.0, keep_share: float = 0.8):
@@ -257,6 +258,7 @@ class ThroughCell:
         self._plan = None
         if cell.placement == "auto":
             self.cell, self._plan = self._fixed(reached.placement), plan
+            self._plan_share = float(reached.dense_reachable.mean()) if len(reached.dense_reachable) else 0.0
 
     def _fixed(self, placement) -> CellConfig:
         """The auto cell with the part fixed at `placement`."""
@@ -284,9 +286,11 @@ class ThroughCell:
         if self._plan is not None:
             best = [max(_group(candidates, masks, at), key=lambda x: x[0]) for candidates, at in _starts(offers)]
             if sum(n * f for f, n in best) < self.keep_share * sum(n for _, n in best):
-                got, masks = self._masks(self.auto, flat, self._plan)
-                self.cell, self.placement, self.placement_share = self._fixed(got.placement), got.placement, \
-                    got.placement_share
+                got, placed = self._masks(self.auto, flat, self._plan)
+                plan = got.dense_path_ids < self._plan.n_paths
+                if got.dense_reachable[plan].mean() >= self._plan_share - 0.02:  # not at the plan's expense
+                    masks, self.cell, self.placement, self.placement_share = placed, self._fixed(got.placement), \
+                        got.placement, got.placement_share
             self._plan = None
         out = []
         for candidates, at in _starts(offers):
@@ -336,23 +340,29 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
     """Repair rounds on top of a plan that was reached, timed and simulated: its (simplified) paths, their reach,
     trajectory, problems and coverage on `surface` (simulated with sim and `gun`), for the cell with the part's
     bounds (2, 3). Repair paths are simplified with rdp like any plan. The plan plus the repair paths is reached,
-    retimed and simulated once more as one program; without repair paths the plan comes back as it was."""
+    retimed and simulated once more as one program; without repair paths, or where that program paints less than
+    the plan (the log's discarded_coverage), the plan comes back as it was."""
     robot = ThroughCell(mesh, cell, bounds, rdp, paths, reached)
     start = time.perf_counter()
     added, estimate, rounds, exhausted = repair_rounds(surface, coverage, sim, gun, config, raster, robot.screen)
     added = [simplify(a, rdp) for a in added]
     seconds = {"rounds": round(time.perf_counter() - start, 2)}
+    final, discarded = coverage, None
     if added:
-        paths = concat_paths(paths, *added)
-        reached = robot.reach_program(paths)
-        trajectory = retime(paths, reached, cell, mesh)
-        problems = tuple(trajectory.problems) + tuple(verify(trajectory, cell))
-        final = simulate_trajectory(surface, trajectory.positions_mm, trajectory.approach, trajectory.time_s,
-                                    trajectory.spray, sim, groups=trajectory.presentation)
+        longer = concat_paths(paths, *added)
+        got = robot.reach_program(longer)
+        timed = retime(longer, got, cell, mesh)
+        painted = simulate_trajectory(surface, timed.positions_mm, timed.approach, timed.time_s, timed.spray, sim,
+                                      groups=timed.presentation)
         seconds["final_program"] = round(time.perf_counter() - start - seconds["rounds"], 2)
-    else:
-        final = coverage
+        if painted.absolute_coverage > coverage.absolute_coverage:
+            paths, reached, trajectory, final = longer, got, timed, painted
+            problems = tuple(timed.problems) + tuple(verify(timed, cell))
+        else:  # the program with its repair paths paints less (placed anew, or runs the robot cannot keep)
+            discarded, added = round(painted.absolute_coverage, 4), []
     log = _log(surface, coverage, final, added, rounds, exhausted, config)
+    if discarded is not None:
+        log["discarded_coverage"] = discarded  # the repaired program's, lower than the plan's: plan kept
     log["coverage_estimated"] = round(estimate.absolute_coverage, 4)  # by the rounds, before the final program
     log["seconds"] = seconds
     return Repaired(paths, reached, trajectory, tuple(problems), final, log)
