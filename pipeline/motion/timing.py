@@ -13,7 +13,6 @@ import numpy as np
 import toppra as ta
 import toppra.algorithm as talgo
 import toppra.constraint as tcon
-from scipy.interpolate import CubicSpline
 
 from ..robot.cell import CellConfig
 
@@ -100,10 +99,9 @@ class _Move:
             return
         q, xyz, tr = q[keep], xyz[keep], np.asarray(track_mm, float)[keep] / 1000.0
         s = np.r_[0.0, np.cumsum(ds[keep[1:]])]
-        # Arc length u of the TCP spline, integrated on 8 sub-steps per interval.
-        fine = np.r_[(s[:-1, None] + np.diff(s)[:, None] * np.arange(8) / 8).ravel(), s[-1]]
-        du = np.linalg.norm(np.diff(CubicSpline(s, xyz)(fine), axis=0), axis=1)
-        u = np.r_[0.0, np.cumsum(du)][::8]
+        # TCP travel u along the samples (chords: they are at most grid_mm apart); the u channel's spline passes
+        # through it, and the cap on u' / |xyz'| holds whatever u is.
+        u = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(xyz, axis=0), axis=1))]
         channels = [q, xyz, u[:, None]] + ([tr[:, None]] if self.with_track else [])
         self.s = s
         self.path = ta.SplineInterpolator(s, np.concatenate(channels, axis=1))
