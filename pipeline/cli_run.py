@@ -139,6 +139,8 @@ def run(inputs, out_dir, model, paths_dir, planner, repair, coverage_target, cel
             cov = "-" if s.get("coverage") is None else f"{100 * s['coverage']:.1f}%"
             detail = (f"{s['n_paths']} paths, {s['path_length_mm'] / 1000:.1f} m, cycle {s['cycle_time_s']:.0f} s, "
                       f"coverage {cov}, unreachable poses {s['unreachable_poses']}")
+            if s.get("unreached_length_mm"):
+                detail += f" ({s['unreached_length_mm'] / 1000:.2f} m of path not reached)"
             pl = s.get("placement") or {}
             if pl.get("mode") == "auto":
                 detail += (f"; placed {pl['distance_mm']:.0f} mm out, {pl['height_mm']:.0f} mm up, "

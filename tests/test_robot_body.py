@@ -82,3 +82,19 @@ def test_a_program_has_no_collision_at_any_sample():
     to_part = np.linalg.inv(r.part_to_base[traj.presentation])
     assert not body_hits(cell.robot, cell.flange_to_nozzle(), box, traj.joints_deg, to_part).any()
     assert not any("hits the part" in p or "crosses" in p for p in traj.problems), traj.problems
+
+
+def test_a_stretch_lost_between_two_reached_poses_is_reported():
+    """A straight pass kept as its two end poses (as RDP leaves it) behind a narrow pillar: both ends are reached
+    beside the pillar, but the forearm would go through it in the middle. The poses alone say "all reachable"; the
+    lost stretch is reported with its length and why."""
+    pillar = trimesh.creation.box((40.0, 200.0, 1600.0), trimesh.transformations.translation_matrix((0, 0, 800.0)))
+    cell = replace(default_cell(), presentation=FIXED, placement="fixed", part_position_mm=(800.0, 0.0, -486.5))
+    ends = np.array([[20.0, -500.0, 950.0], [20.0, 500.0, 950.0]])
+    paths = Paths.from_list([(ends, np.tile([-1.0, 0.0, 0.0], (2, 1)))])
+    r = reach(paths, cell, pillar.bounds, pillar)
+    assert r.reachable.all() and r.unreachable == ()
+    assert len(r.unreached_stretches) == 1
+    path, after, length_mm, why = r.unreached_stretches[0]
+    assert (path, after) == (0, 0) and 100.0 < length_mm < 1000.0 and "hits the part" in why
+    assert len(r.pieces) == 2                                       # painted up to the pillar from both sides

@@ -64,7 +64,8 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
     problems: list[str] = [f"path {path}: piece cut after pose {i}: {why}" for path, i, why in rch.broken_moves]
     for pc in rch.pieces:
         if len(pc.dense) < 2:
-            problems.append(f"path {pc.path}: pose {int(rch.dense_pose_index[pc.dense[0]])} is reachable on its own "
+            pose = int(rch.dense_pose_index[pc.dense[0]]) - rch.path_slice(pc.path).start
+            problems.append(f"path {pc.path}: pose {pose} is reachable on its own "
                             f"from presentation {pc.presentation}, with no reachable neighbour; not painted")
     clear = Clearance(mesh, cell, rch.part_to_base)
     home = np.asarray(cell.home_deg, float)

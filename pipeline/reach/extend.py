@@ -24,7 +24,7 @@ def extend_reach(previous: Reach, more: Paths, cell: CellConfig, part_bounds_mm:
     poses0, dense0 = len(previous.path_ids), len(previous.dense_path_ids)
 
     def shifted(problems):
-        return tuple((path + paths0, i, why) for path, i, why in problems)
+        return tuple((path + paths0, *rest) for path, *rest in problems)
 
     pieces = tuple(replace(pc, path=pc.path + paths0, dense=pc.dense + dense0) for pc in new.pieces)
     cat = {name: np.concatenate([getattr(previous, name), getattr(new, name)]) for name in (
@@ -33,6 +33,7 @@ def extend_reach(previous: Reach, more: Paths, cell: CellConfig, part_bounds_mm:
     return replace(previous, **cat, path_ids=np.r_[previous.path_ids, new.path_ids + paths0],
                    reachable_counts=np.vstack([previous.reachable_counts, new.reachable_counts]),
                    unreachable=previous.unreachable + shifted(new.unreachable),
+                   unreached_stretches=previous.unreached_stretches + shifted(new.unreached_stretches),
                    broken_moves=previous.broken_moves + shifted(new.broken_moves), pieces=previous.pieces + pieces,
                    dense_pose_index=np.r_[previous.dense_pose_index, new.dense_pose_index + poses0],
                    dense_path_ids=np.r_[previous.dense_path_ids, new.dense_path_ids + paths0])

@@ -38,6 +38,9 @@ class Reach:
     path_ids:      (P,) as in the Paths value.
     reachable_counts: (n_paths, n_presentations) poses of each path each presentation reaches.
     unreachable:   ((path, index_in_path, reason), ...) for every pose with reachable False.
+    unreached_stretches: ((path, index_in_path, length_mm, reason), ...) runs of the densified motion that no piece
+                   paints (index: the pose at or before the run's start), e.g. the middle of a straight pass whose
+                   two end poses are reached: what `unreachable` does not see.
     broken_moves:  ((path, index_in_path, reason), ...) where a piece ends because the robot would have to change
                    configuration (or unwind a joint) between two reachable samples.
     pieces:        the painting pieces, in path order (a path cut across presentations has several).
@@ -59,6 +62,7 @@ class Reach:
     path_ids: np.ndarray
     reachable_counts: np.ndarray
     unreachable: tuple[tuple[int, int, str], ...]
+    unreached_stretches: tuple[tuple[int, int, float, str], ...]
     broken_moves: tuple[tuple[int, int, str], ...]
     pieces: tuple[Piece, ...]
     dense_pose_index: np.ndarray

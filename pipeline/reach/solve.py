@@ -155,16 +155,25 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
         roll_deg[pc.dense[own]] = pc.roll_deg[own]
         track_dense[pc.dense[own]] = pc.track_mm[own]
     ok_dense = ~np.isnan(joints[:, 0])
-    unreachable = []
+    def why(i: int) -> str:
+        p = assigned[i]
+        return (f"the robot's {LINKS[hit_link[p, i]]} hits the part" if reasons[p, i] == COLLISION
+                else "the gun would be below the part, inside the turntable or fixture it stands on"
+                if reasons[p, i] == BELOW else reason_text(int(reasons[p, i]), cell.reach.wrist_singularity_deg))
+
+    unreachable, stretches = [], []
     for path in range(n_paths):
         idx = by_path[path]
         pose0 = int(np.flatnonzero(paths.path_ids == path)[0])
-        for i in idx[d_is_pose[idx] & ~ok_dense[idx]]:
-            p = assigned[i]
-            why = (f"the robot's {LINKS[hit_link[p, i]]} hits the part" if reasons[p, i] == COLLISION
-                   else "the gun would be below the part, inside the turntable or fixture it stands on"
-                   if reasons[p, i] == BELOW else reason_text(int(reasons[p, i]), cell.reach.wrist_singularity_deg))
-            unreachable.append((path, int(d_src[i] - pose0), why))
+        unreachable += [(path, int(d_src[i] - pose0), why(i)) for i in idx[d_is_pose[idx] & ~ok_dense[idx]]]
+        # the painted length lost: intervals between dense samples with an unreached end, in runs
+        lost = ~(ok_dense[idx][1:] & ok_dense[idx][:-1])
+        step_mm = np.linalg.norm(np.diff(d_pos[idx], axis=0), axis=1)
+        for run in np.split(np.flatnonzero(lost), np.flatnonzero(np.diff(np.flatnonzero(lost)) > 1) + 1):
+            if len(run):
+                first = idx[run[0]] if not ok_dense[idx[run[0]]] else idx[run[0] + 1]
+                stretches.append((path, int(d_src[idx[run[0]]] - pose0), round(float(step_mm[run].sum()), 1),
+                                  why(int(first))))
     d_rot = d_frames @ rot_z(np.radians(roll_deg))
     at = np.flatnonzero(d_is_pose)
     pres_dense = np.where(ok_dense, assigned, -1)
@@ -172,7 +181,8 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
                  placement_share=float(share), joints_deg=joints[at], track_mm=track_dense[at],
                  reachable=ok_dense[at], roll_deg=roll_deg[at], tcp_rotation=d_rot[at],
                  path_ids=np.asarray(paths.path_ids).copy(), reachable_counts=reachable_counts,
-                 unreachable=tuple(unreachable), broken_moves=tuple(broken_moves), pieces=tuple(pieces),
+                 unreachable=tuple(unreachable), unreached_stretches=tuple(stretches),
+                 broken_moves=tuple(broken_moves), pieces=tuple(pieces),
                  dense_pose_index=d_src, dense_is_pose=d_is_pose, dense_path_ids=d_path, dense_positions_mm=d_pos,
                  dense_tcp_rotation=d_rot, dense_joints_deg=joints, dense_reachable=ok_dense,
                  dense_presentation=pres_dense)

@@ -207,3 +207,16 @@ def _coarse_input_mesh(mesh: trimesh.Trimesh, subdivide: bool = True) -> tuple[n
         if edge_mm < 1.0:
             break
     return _welded(triangles.reshape(-1, 3), np.arange(3 * len(triangles)).reshape(-1, 3))
+
+
+def reachability_text(summary: dict) -> str:
+    """What the part's summary says of reach, in a few words: 'all poses reachable', else the unreachable poses
+    and the path length lost between reached poses."""
+    if summary.get("reachable"):
+        return "all poses reachable"
+    out = []
+    if summary.get("unreachable_poses"):
+        out.append(f"{summary['unreachable_poses']} unreachable poses")
+    if summary.get("unreached_length_mm"):
+        out.append(f"{summary['unreached_length_mm'] / 1000:.2f} m of path not reached")
+    return ", ".join(out) or "not reachable"

@@ -11,7 +11,7 @@ from urllib.parse import quote
 import numpy as np
 
 from ..write import write_atomic
-from .data import ReportData
+from .data import ReportData, reachability_text
 from .html import esc, page
 from .part import part_report
 
@@ -155,7 +155,7 @@ def write_index(out_dir: Path) -> Path:
                 _cell("–" if uni is None else f"{100 * uni:.1f} %", -1 if uni is None else uni, "num"),
                 _cell(str(s.get("n_paths", 0)), s.get("n_paths", 0), "num"),
                 _cell(f"{s.get('cycle_time_s', 0):.1f}", s.get("cycle_time_s", 0), "num"),
-                _cell("yes" if s.get("reachable") else f"no ({s.get('unreachable_poses', 0)} poses)",
+                _cell("yes" if s.get("reachable") else esc(f"no ({reachability_text(s)})"),
                       s.get("unreachable_poses", 0), "num"),
                 _cell(esc(f"{len(problems)}; the first: {problems[0]}") if problems else "0", len(problems)),
             ]

@@ -5,7 +5,7 @@ import numpy as np
 
 from ..simulate.coverage import UNIFORMITY_BAND
 from . import figures as figs
-from .data import ReportData
+from .data import ReportData, reachability_text
 from .html import esc, figure_block, page
 
 MAX_PROBLEMS_SHOWN = 200  # a part can have thousands (one per split stroke); the summary keeps them all
@@ -58,17 +58,15 @@ def key_figures(summary: dict) -> str:
                              esc(f"share of the paintable area within ±{100 * UNIFORMITY_BAND:.0f} % of the mean "
                                  f"{cf['thickness_mean_um']:.1f} µm (p5 {cf['thickness_p5_um']:.1f}, "
                                  f"p95 {cf['thickness_p95_um']:.1f} µm)")))
-    reach_ok = summary.get("reachable")
-    n_un = summary.get("unreachable_poses", 0)
     items += [
         _figure("paths", f"{summary.get('n_paths', 0)}",
                 esc(f"{summary.get('n_poses', 0)} poses ({summary.get('n_poses_before_rdp', 0)} before RDP)")),
         _figure("painted length", f"{summary.get('path_length_mm', 0) / 1000:.2f} m"),
         _figure("spray time", f"{summary.get('spray_time_s', 0):.1f} s"),
         _figure("cycle time", f"{summary.get('cycle_time_s', 0):.1f} s"),
-        _figure("reachability", "all poses reachable" if reach_ok else f"{n_un} unreachable poses",
+        _figure("reachability", esc(reachability_text(summary)),
                 esc(f"presentations used: {', '.join(map(str, summary.get('presentations_used', [])))}"),
-                "good" if reach_ok else "bad"),
+                "good" if summary.get("reachable") else "bad"),
         _figure("planner", planner_text(summary)[0], esc(planner_text(summary)[1])),
         _figure("cell", str(summary.get("cell", "?")), esc(f"robot {summary.get('robot', '?')}")),
         _figure("config hash", str(summary.get("config_sha256", ""))[:16],
