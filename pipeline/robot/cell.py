@@ -385,20 +385,15 @@ def cell_from_dict(data: dict, source: str = "<cell>", relative_to: Path | None 
     if placement == "fixed" and "position_mm" not in part:
         _fail(source, "part.position_mm", "required with placement = \"fixed\"")
     kw = dict(placement=placement)
-    if "height_range_mm" in part:
+    for key in ("height_range_mm", "distance_range_mm"):        # ranges the automatic placement searches
+        if key not in part:
+            continue
         if placement != "auto":
-            _fail(source, "part.height_range_mm", "only used with placement = \"auto\"")
-        lo_hi = _vector(source, "part.height_range_mm", part["height_range_mm"], 2)
+            _fail(source, f"part.{key}", "only used with placement = \"auto\"")
+        lo_hi = _vector(source, f"part.{key}", part[key], 2)
         if not 0 <= lo_hi[0] <= lo_hi[1]:
-            _fail(source, "part.height_range_mm", f"must be [min, max] with 0 <= min <= max, got {list(lo_hi)}")
-        kw["height_range_mm"] = lo_hi
-    if "distance_range_mm" in part:
-        if placement != "auto":
-            _fail(source, "part.distance_range_mm", "only used with placement = \"auto\"")
-        lo_hi = _vector(source, "part.distance_range_mm", part["distance_range_mm"], 2)
-        if not 0 <= lo_hi[0] <= lo_hi[1]:
-            _fail(source, "part.distance_range_mm", f"must be [min, max] with 0 <= min <= max, got {list(lo_hi)}")
-        kw["distance_range_mm"] = lo_hi
+            _fail(source, f"part.{key}", f"must be [min, max] with 0 <= min <= max, got {list(lo_hi)}")
+        kw[key] = lo_hi
     if "hanging" in part:
         if not isinstance(part["hanging"], bool):
             _fail(source, "part.hanging", f"must be true or false, got {part['hanging']!r}")
