@@ -48,7 +48,7 @@ class RepairConfig:
     tried for a patch when the nozzle sees at least this fraction of the patch's area from it."""
 
     target: float = 0.97
-    rounds: int = 3
+    rounds: int = 5
     max_paths: int = 40
     min_visible: float = 0.5
 
