@@ -154,9 +154,10 @@ class Clearance:
 
 def _lift(cell: CellConfig, clear: Clearance, q: np.ndarray, presentation: int, track: float) -> np.ndarray:
     """Cartesian line from posture q, orientation kept, until the nozzle leaves the part's grown bounding box: back
-    along the spray axis, or else along a box axis (part frame; not down) or halfway between it and the back-off, the
-    one that leaves it soonest first, e.g. out of a window frame's plane from a pass on the inside of an opening. The first direction whose line the robot runs
-    whole and clear of the part is taken; else the back-off as far as the robot gets. Returns joints (m, 6)."""
+    along the spray axis, or else along a box axis (part frame; not down) or halfway between it and the back-off,
+    the one that leaves the box soonest first (e.g. out of a window frame's plane from a pass inside an opening).
+    The first line the robot runs whole and clear of the part is taken; else the back-off as far as the robot gets.
+    Returns joints (m, 6)."""
     T = cell.tcp_poses(q)[0]
     nozzle = clear.nozzles(q[None], presentation, track)[0]
     part_rot = clear.to_part(presentation, track)[0, :3, :3]

@@ -1,9 +1,9 @@
-"""Timing: one rest-to-rest move at a time. Painting moves with toppra, on a path of [6 joints, (track), TCP x, y, z, arc length u]
-(robot-cell reference section 4): velocity limits on the joints (and the track) and on u (the TCP speed cap: paint,
-approach or air speed; the u bound is scaled per gridpoint so that the cap holds exactly there), acceleration limits
-on the joints (the track) and on x, y, z (Cartesian acceleration, per axis of the cell frame), gridpoints every
-grid_mm / 2 and every half degree of joint motion, refined where a limit is exceeded between gridpoints. Approach,
-retract and air moves with a vectorised profile under the same limits (_profile), each limit held on its own.
+"""Timing: one rest-to-rest move at a time, on a path of [6 joints, TCP x, y, z, TCP travel u, (track)] (robot-cell
+reference section 4). Painting moves with toppra: velocity limits on the joints (and the track) and on u (the TCP
+speed cap; the u bound is scaled per gridpoint so that the cap holds exactly there), acceleration limits on the
+joints (the track) and on x, y, z (Cartesian acceleration, per axis of the cell frame), gridpoints every grid_mm / 2
+and every half degree of joint motion, refined where a limit is exceeded between gridpoints. Approach, retract and
+air moves with a vectorised profile under the same limits (_profile), each limit held on its own.
 """
 from __future__ import annotations
 
@@ -81,8 +81,8 @@ def _overshoot(path, data, vel: np.ndarray, acc: np.ndarray, cap_m_s: float) -> 
     return (worst > 1.01).reshape(-1, len(frac)).any(1)
 
 
-class _Move:
-    """One move as a path for timing: the spline of [6 joints, TCP x, y, z, arc length u, (track)] over the path
+class _TimingPath:
+    """One move as a path for timing: the spline of [6 joints, TCP x, y, z, TCP travel u, (track)] over the path
     parameter s, its limits per channel and the TCP cap."""
 
     def __init__(self, cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, speed_mm_s: float):
@@ -139,8 +139,8 @@ def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, sp
     optimal: toppra's time-optimal profile (painting moves: the TCP holds the cap wherever the joints allow), on
     gridpoints GRID_DENSITY per grid_mm, more where joints turn fast (at least one per GRID_JOINT_DEG), and more
     again where a limit is exceeded between gridpoints. Otherwise _profile on the same gridpoints (approach,
-    retract, air moves: a little slower than optimal where acceleration binds, at a fraction of a toppra solve).""" 
-    mv = _Move(cell, joints_deg, track_mm, speed_mm_s)
+    retract, air moves: a little slower than optimal where acceleration binds, at a fraction of a toppra solve)."""
+    mv = _TimingPath(cell, joints_deg, track_mm, speed_mm_s)
     if mv.still:
         return hold(cell, joints_deg[0], float(track_mm[0])), 0.0, np.zeros(len(joints_deg))
     if not optimal:
@@ -158,7 +158,7 @@ def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, sp
     return mv.sampler(lambda t: (traj(t), traj(t, 1)), duration), duration, mv.u_given
 
 
-def _profile(mv: _Move):
+def _profile(mv: _TimingPath):
     """A rest-to-rest profile under limits that each hold on their own (vectorised, no LP): at every gridpoint the
     speed keeps every velocity within its limit and the TCP within its cap while using at most a share of each
     acceleration limit on the path's curvature, and the acceleration along the path uses the rest; the fastest
