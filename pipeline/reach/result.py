@@ -29,7 +29,8 @@ class Reach:
     presentation:  (P,) int presentation each pose is painted from (-1 where unreachable).
     part_to_base:  (n_presentations, 4, 4) part -> cell frame (robot base at track 0) of each presentation (mm).
     placement:     the chosen Placement (placement "auto"), None for a fixed placement.
-    placement_share: share of the path samples reached in the placement search (1.0 for a fixed placement).
+    placement_share: share of the path samples reached in the placement search (1.0 for a fixed placement; for a
+                   placement given to reach, the share reach reached).
     joints_deg:    (P, 6) controller joint angles, continuous along each piece; NaN where unreachable.
     track_mm:      (P,) robot position on its linear track (zeros without one).
     reachable:     (P,) bool.

@@ -55,7 +55,7 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
     elif placement is None:
         placement, share = choose_placement(cell, tcp_part[~below], d_path[~below], bounds)
     else:
-        share = float("nan")                                                  # not searched here
+        share = None                                  # not searched: the share reached, once known (below)
     part_to_base = cell.part_to_base(bounds, placement)
     n_pres = len(part_to_base)
 
@@ -174,6 +174,8 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
                 first = idx[run[0]] if not ok_dense[idx[run[0]]] else idx[run[0] + 1]
                 stretches.append((path, int(d_src[idx[run[0]]] - pose0), round(float(step_mm[run].sum()), 1),
                                   why(int(first))))
+    if share is None:
+        share = float(ok_dense[~below].mean()) if (~below).any() else 1.0
     d_rot = d_frames @ rot_z(np.radians(roll_deg))
     at = np.flatnonzero(d_is_pose)
     pres_dense = np.where(ok_dense, assigned, -1)
