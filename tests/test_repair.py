@@ -90,3 +90,25 @@ def test_run_repairs_ready_made_paths_with_a_path_deleted_through_the_cell(tmp_p
     log = summary["repair"]
     assert log["coverage_before"] < 0.97 <= log["coverage_after"] == summary["coverage"], log
     assert log["paths_added"] >= 1 and summary["n_paths"] == paths.n_paths - 1 + log["paths_added"]
+
+
+def test_repair_paints_a_patch_from_the_direction_the_robot_reaches():
+    """With a screen (the robot) that cannot spray the patches straight on, repair paints them with a tilted
+    candidate of the same round and still lifts the plan above the target."""
+    from ocmg.repair import repair_rounds
+
+    surface = PaintSurface(a_box(), SIM)
+    paths, _ = plan_raster(surface, SIM.gun, True, SIM.pose_spacing_mm)
+    before = simulate_paths(surface, _without_longest_path(paths), SIM)
+    offered = []
+
+    def no_square_spray(offers):
+        offered.extend(offers)
+        return [[[np.full(len(p), k > 0) for p, _ in c] for k, c in enumerate(candidates)] for candidates in offers]
+
+    added, after, rounds, _ = repair_rounds(surface, before, SIM, SIM.gun, RepairConfig(target=0.97),
+                                            screen=no_square_spray)
+    assert before.absolute_coverage < 0.97 <= after.absolute_coverage and rounds[0]["candidates"] > 1
+    square = {tuple(np.round(c[0][0][1][0], 6)) for c in offered}  # first (least tilted) candidate's direction
+    sprayed = {tuple(np.round(a, 6)) for p in added for a in p.approach}
+    assert sprayed and not sprayed & square
