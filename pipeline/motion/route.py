@@ -257,6 +257,16 @@ def air(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, pres
             legs = [leg for leg in legs if len(leg[0]) > 1]
             if not any(clear.move_hits(q, presentation, t) for q, t in legs):
                 return legs
+    if tb != ta:             # the lifted gun would sweep along the part: park at home for the ride along the track
+        there = _around(cell, clear, up_a[-1], home, presentation, ta)
+        back = _around(cell, clear, home, up_b[0], presentation, tb) if there is not None else None
+        if back is not None:
+            legs = ([(up_a, np.full(len(up_a), ta))] + [(leg, np.full(len(leg), ta)) for leg in there]
+                    + [joint_move(cell, home, home, ta, tb)] + [(leg, np.full(len(leg), tb)) for leg in back]
+                    + [(up_b, np.full(len(up_b), tb))])
+            legs = [leg for leg in legs if len(leg[0]) > 1]
+            if not any(clear.move_hits(q, presentation, t) for q, t in legs):
+                return legs
     problems.append(f"{what}: no air route clear of the part was found; the robot crosses the part")
     return [direct]
 
