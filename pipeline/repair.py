@@ -24,15 +24,14 @@ from typing import Callable
 import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
-from scipy.spatial.transform import Rotation
 
 from .paths import Paths
 from .raster import RasterConfig, face_set_paths, floor_z
 from .raster.passes import even_pitch_mm
 from .raster.regions import corner_components, find_regions, nozzle_clear, perpendicular_basis, sprayable_sides
-from .reach import Reach, reach
+from .reach import Reach, extend_reach, reach
 from .retime import Trajectory, retime, verify
-from .robot.cell import EULER, CellConfig
+from .robot.cell import CellConfig
 from .simplify import RdpConfig, simplify
 from .simulate import (Coverage, GunConfig, PaintSurface, SimConfig, coverage_figures, paths_thickness,
                        simulate_paths, simulate_trajectory)
@@ -245,34 +244,27 @@ class ThroughCell:
     Screens run on a densification grid `coarse` times the cell's (a cheap look; the final program is reached at
     the cell's own grid) and count a pose as reached when its nearest motion sample is. The first screen tries the
     plan's placement; where the robot reaches there less than `keep_share` of the poses of the patches' best
-    candidates, it reaches the plan's paths together with the candidates, placement search included (placement
-    "auto"), so that the part is placed for the program with its repair paths, not for the plan alone (a plan
-    without its top face stands the part too far away for the top); the new placement is taken unless the robot
-    reaches less of the plan there. Every later reach keeps the placement."""
+    candidates, it reaches the plan's paths together with the candidates, placement search included, so that the
+    part is placed for the program with its repair paths, not for the plan alone (a plan without its top face stands
+    the part too far away for the top); the new placement is taken unless the robot reaches less of the plan there.
+    Every later reach keeps the placement; kept from the plan, the final program only reaches the repair paths
+    (extend_reach)."""
 
     def __init__(self, mesh: trimesh.Trimesh, cell: CellConfig, bounds: np.ndarray, rdp: RdpConfig, plan: Paths,
                  reached: Reach, coarse: float = 4.0, keep_share: float = 0.8):
-        self.mesh, self.bounds, self.rdp, self.coarse, self.keep_share = mesh, bounds, rdp, coarse, keep_share
-        self.auto, self.cell, self.placement, self.placement_share = cell, cell, reached.placement, \
-            reached.placement_share
-        self._plan = None
-        if cell.placement == "auto":
-            self.cell, self._plan = self._fixed(reached.placement), plan
-            self._plan_share = float(reached.dense_reachable.mean()) if len(reached.dense_reachable) else 0.0
+        self.mesh, self.cell, self.bounds, self.rdp, self.coarse, self.keep_share = mesh, cell, bounds, rdp, coarse, \
+            keep_share
+        self.plan, self.reached = plan, reached
+        self.placement, self.placement_share, self.placed_anew = reached.placement, reached.placement_share, False
+        self._first = cell.placement == "auto"  # the first screen may place the part anew
+        self._plan_share = float(reached.dense_reachable.mean()) if len(reached.dense_reachable) else 0.0
 
-    def _fixed(self, placement) -> CellConfig:
-        """The auto cell with the part fixed at `placement`."""
-        T = self.auto.placed_part_pose(self.bounds, placement)
-        angles = Rotation.from_matrix(T[:3, :3]).as_euler(EULER, degrees=True)
-        return replace(self.auto, placement="fixed", part_position_mm=tuple(float(x) for x in T[:3, 3]),
-                       part_rotation_deg=tuple(float(x) for x in angles))
-
-    def _masks(self, cell: CellConfig, flat: list, plan: Paths | None = None):
+    def _masks(self, flat: list, with_plan: bool = False):
         todo, first = simplify(Paths.from_list(flat), self.rdp), 0
-        if plan is not None:
-            todo, first = concat_paths(plan, todo), plan.n_paths
-        quick = replace(cell, motion=replace(cell.motion, grid_mm=self.coarse * cell.motion.grid_mm))
-        got = reach(todo, quick, self.bounds, self.mesh)
+        if with_plan:
+            todo, first = concat_paths(self.plan, todo), self.plan.n_paths
+        quick = replace(self.cell, motion=replace(self.cell.motion, grid_mm=self.coarse * self.cell.motion.grid_mm))
+        got = reach(todo, quick, self.bounds, self.mesh, placement=None if with_plan else self.placement)
         masks = []
         for i, (p, _) in enumerate(flat):
             at = got.dense_path_ids == first + i
@@ -282,16 +274,16 @@ class ThroughCell:
     def screen(self, offers: list[list[list]]) -> list[list[list[np.ndarray]]]:
         """Per patch, per candidate, per path: (k,) bool, the path's poses the robot reaches."""
         flat = [p for candidates in offers for c in candidates for p in c]
-        _, masks = self._masks(self.cell, flat)
-        if self._plan is not None:
+        _, masks = self._masks(flat)
+        if self._first:
             best = [max(_group(candidates, masks, at), key=lambda x: x[0]) for candidates, at in _starts(offers)]
             if sum(n * f for f, n in best) < self.keep_share * sum(n for _, n in best):
-                got, placed = self._masks(self.auto, flat, self._plan)
-                plan = got.dense_path_ids < self._plan.n_paths
+                got, placed = self._masks(flat, with_plan=True)
+                plan = got.dense_path_ids < self.plan.n_paths
                 if got.dense_reachable[plan].mean() >= self._plan_share - 0.02:  # not at the plan's expense
-                    masks, self.cell, self.placement, self.placement_share = placed, self._fixed(got.placement), \
-                        got.placement, got.placement_share
-            self._plan = None
+                    masks, self.placement, self.placement_share = placed, got.placement, got.placement_share
+                    self.placed_anew = True
+            self._first = False
         out = []
         for candidates, at in _starts(offers):
             out.append([])
@@ -300,10 +292,12 @@ class ThroughCell:
                 at += len(c)
         return out
 
-    def reach_program(self, paths: Paths) -> Reach:
-        """The whole program reached at the placement kept (its search and share reported as they were found)."""
-        return replace(reach(paths, self.cell, self.bounds, self.mesh), placement=self.placement,
-                       placement_share=self.placement_share)
+    def reach_program(self, added: Paths) -> Reach:
+        """The plan followed by `added`, reached at the placement kept (its search and share as they were found)."""
+        if not self.placed_anew:
+            return extend_reach(self.reached, added, self.cell, self.bounds, self.mesh)
+        got = reach(concat_paths(self.plan, added), self.cell, self.bounds, self.mesh, placement=self.placement)
+        return replace(got, placement=self.placement, placement_share=self.placement_share)
 
 
 def _starts(offers: list[list[list]]):
@@ -350,7 +344,7 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
     final, discarded = coverage, None
     if added:
         longer = concat_paths(paths, *added)
-        got = robot.reach_program(longer)
+        got = robot.reach_program(concat_paths(*added))
         timed = retime(longer, got, cell, mesh)
         painted = simulate_trajectory(surface, timed.positions_mm, timed.approach, timed.time_s, timed.spray, sim,
                                       groups=timed.presentation)
