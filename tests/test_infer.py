@@ -3,12 +3,10 @@ values resolve to files or shipped names with a clear message otherwise, the run
 and the inference import path leaves the training code out."""
 import subprocess
 import sys
-from dataclasses import replace
 
 import numpy as np
 import pytest
 import torch
-from click.testing import CliRunner
 
 from ocmg.infer import CHECKPOINT_FORMAT, load_planner, read_checkpoint
 from ocmg.learning.config import fit_to_data, make_preset
