@@ -19,6 +19,17 @@ def base_to_part(cell: CellConfig, part_to_base: np.ndarray, track_mm: np.ndarra
 ALL_CLEAR = -2    # `known` value: every state still valid at the sample has been checked and is clear
 
 
+def _check_chosen(cell: CellConfig, mesh, cands, valid, states, to_part, known, p: int):
+    """The body at the chosen state of presentation p's reachable samples not yet known clear: (samples (k,), link
+    hits (k, L)); the clear ones are recorded in known."""
+    idx = np.flatnonzero(valid[p].any(-1) & (known[p] != ALL_CLEAR) & (known[p] != states[p]))
+    hits = body_hits(cell.robot, cell.flange_to_nozzle(), mesh, cands[p, idx, states[p, idx]].astype(np.float64),
+                     to_part[p, idx]) if len(idx) else np.zeros((0, 1), bool)
+    clear = ~hits.any(1)
+    known[p, idx[clear]] = states[p, idx[clear]]
+    return idx, hits
+
+
 def drop_colliding_states(cell: CellConfig, mesh, cands, valid, states, to_part, hit_link, known) -> np.ndarray:
     """Check the robot body at the chosen state of every reachable sample; where it hits the part, test every valid
     state of that sample and drop those that hit too (valid is changed in place; hit_link gets the first link hit
@@ -29,13 +40,8 @@ def drop_colliding_states(cell: CellConfig, mesh, cands, valid, states, to_part,
     affected = np.zeros(n_dense, bool)
     f2n = cell.flange_to_nozzle()
     for p in range(n_pres):
-        idx = np.flatnonzero(valid[p].any(-1) & (known[p] != ALL_CLEAR) & (known[p] != states[p]))
-        if len(idx) == 0:
-            continue
-        q = cands[p, idx, states[p, idx]].astype(np.float64)
-        hit = body_hits(cell.robot, f2n, mesh, q, to_part[p, idx]).any(1)
-        known[p, idx[~hit]] = states[p, idx[~hit]]
-        bad = idx[hit]
+        idx, chosen_hits = _check_chosen(cell, mesh, cands, valid, states, to_part, known, p)
+        bad = idx[chosen_hits.any(1)]
         if len(bad) == 0:
             continue
         affected[bad] = True
@@ -55,13 +61,8 @@ def drop_colliding_states(cell: CellConfig, mesh, cands, valid, states, to_part,
 def drop_colliding_samples(cell: CellConfig, mesh, cands, valid, states, to_part, hit_link, known) -> None:
     """The last check, with no rerun after it: a sample whose chosen state hits the part becomes unreachable from
     that presentation (all its states dropped, hit_link set), so that no unchecked posture goes into a piece."""
-    f2n = cell.flange_to_nozzle()
     for p in range(valid.shape[0]):
-        idx = np.flatnonzero(valid[p].any(-1) & (known[p] != ALL_CLEAR) & (known[p] != states[p]))
-        if len(idx) == 0:
-            continue
-        hits = body_hits(cell.robot, f2n, mesh, cands[p, idx, states[p, idx]].astype(np.float64), to_part[p, idx])
+        idx, hits = _check_chosen(cell, mesh, cands, valid, states, to_part, known, p)
         bad = hits.any(1)
         valid[p, idx[bad]] = False
         hit_link[p, idx[bad]] = np.argmax(hits[bad], axis=1)
-        known[p, idx[~bad]] = states[p, idx[~bad]]
