@@ -265,3 +265,31 @@ def test_a_lifting_turntable_presents_every_angle_at_every_lift(tmp_path):
     np.testing.assert_allclose(up_turned - turned, [0, 0, 750.0, 0], atol=1e-9)
     centre = T[0] @ [0.0, 0.0, 0.0, 1.0]
     np.testing.assert_allclose(turned[:2] - centre[:2], -(down[:2] - centre[:2]), atol=1e-9)   # half a turn
+
+
+def test_auto_placement_weighs_the_robot_body_for_a_crate_whose_insides_the_arm_must_enter():
+    """Painting a crate's floor from above: the arm reaches it from almost anywhere, but only some placements keep
+    the forearm and wrist out of the walls. Given the mesh, the search picks one where the body clears far more of
+    the floor than the placement chosen by reach alone (which stood the crate high and far)."""
+    from ocmg.paths import Paths
+    from ocmg.reach import reference_frames
+    from ocmg.robot.placement import choose_placement, reachable_share
+
+    cell = default_cell()
+    from helpers import open_crate
+
+    mesh = open_crate()
+    x = np.arange(-600.0, 601.0, 20.0)
+    floor = np.concatenate([np.stack([x, np.full_like(x, y), np.full_like(x, 20.0)], 1)
+                            for y in np.arange(-400.0, 401.0, 100.0)])
+    paths = Paths.from_list([(floor, np.tile([0.0, 0.0, -1.0], (len(floor), 1)))])
+    tcp = np.tile(np.eye(4), (len(floor), 1, 1))
+    tcp[:, :3, :3], tcp[:, :3, 3] = reference_frames(paths), floor
+    groups = np.zeros(len(floor), int)
+    bounds = mesh.bounds
+    blind, blind_share = choose_placement(cell, tcp, groups, bounds)
+    seeing, seeing_share = choose_placement(cell, tcp, groups, bounds, mesh)
+    clear_blind, clear_seeing = reachable_share(cell, tcp, groups, bounds, [blind, seeing], rolls=12, mesh=mesh)
+    assert blind_share > 0.95                           # the arm alone reaches the floor from the first placement
+    assert clear_blind < 0.05 and clear_seeing > 0.25, (clear_blind, clear_seeing, blind, seeing)
+    assert 0.0 < seeing_share < blind_share             # the share recorded counts the body (coarser: 4 rolls)

@@ -1,10 +1,10 @@
 """retime(): the reach result's pieces -> one timed program, and the samples joined into a Trajectory.
 
 Motion plan: start at the cell's home posture; pieces run grouped by presentation in ascending order (one turntable
-index per presentation used), within a presentation nearest first (the start of the next piece closest to where the
-gun is); before a presentation change the robot parks at home and the program waits index_time_s. Each piece is an
-air move to its approach, the approach along the spray axis, the run-in (the piece's own line, gun off), the piece
-with the gun on, the run-out and the retract. The run-in, the piece and the run-out are one timed move, so the gun
+index per presentation used), within a presentation the piece whose start the robot reaches soonest first; before
+a presentation change the robot parks at home and the program waits index_time_s. Each piece is an air move to its
+approach, the approach along the spray axis, the run-in (the piece's own line, gun off), the piece with the gun on,
+the run-out and the retract. The run-in, the piece and the run-out are one timed move, so the gun
 is switched on and off at painting speed. The end is home again. The robot body is checked against the part at every
 sample produced, air moves included; hits are listed like unreachable poses (path, index, link).
 """
@@ -18,7 +18,7 @@ from ..paths import Paths
 from ..reach import Reach
 from ..robot.body import LINKS
 from ..robot.cell import CellConfig
-from .route import Clearance, air, off_line, run_line
+from .route import Clearance, air, joint_move, off_line, run_line
 from .timing import hold, time_move
 from .trajectory import Trajectory
 
@@ -39,19 +39,21 @@ class _Move:
 
 
 def _order(rch: Reach, cell: CellConfig) -> list:
-    """Pieces grouped by presentation (ascending), nearest first within each group."""
+    """Pieces grouped by presentation (ascending), within each group the one whose start the robot reaches soonest
+    first (the slowest joint's travel, track included): pieces in one arm configuration run together, and the
+    robot does not swing its base between neighbouring strokes."""
     painted = [pc for pc in rch.pieces if len(pc.dense) >= 2]
     if not painted:
         return []
-    ends = cell.tcp_poses(np.concatenate([[pc.joints_deg[0], pc.joints_deg[-1]] for pc in painted]),
-                          np.concatenate([[pc.track_mm[0], pc.track_mm[-1]] for pc in painted]))[:, :3, 3]
-    starts, stops = ends[0::2], ends[1::2]
-    here = cell.tcp_poses(np.asarray(cell.home_deg, float))[0, :3, 3]
+    speed = np.r_[cell.robot.velocity_deg_s, cell.track.velocity_mm_s if cell.track is not None else 1.0]
+    starts = np.array([np.r_[pc.joints_deg[0], pc.track_mm[0]] for pc in painted]) / speed
+    stops = np.array([np.r_[pc.joints_deg[-1], pc.track_mm[-1]] for pc in painted]) / speed
+    here = np.r_[cell.home_deg, 0.0] / speed
     out = []
     for p in sorted({pc.presentation for pc in painted}):
         todo = [i for i, pc in enumerate(painted) if pc.presentation == p]
         while todo:
-            k = todo.pop(int(np.argmin(np.linalg.norm(starts[todo] - here, axis=1))))
+            k = todo.pop(int(np.argmin(np.abs(starts[todo] - here).max(1))))
             out.append(painted[k])
             here = stops[k]
     return out
@@ -79,8 +81,12 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
                  if path not in painted]
 
     def air_to(q_to, t_to, p, what):
-        return [_Move("air", legq, legt, -1, p, m.air_speed_mm_s)
-                for legq, legt in air(cell, clear, q, q_to, p, track, t_to, problems, what)]
+        """The air move's legs; where no route clear of the part is found, the direct move, reported."""
+        legs = air(cell, clear, q, q_to, p, track, t_to)
+        if legs is None:
+            problems.append(f"{what}: no air route clear of the part was found; the robot crosses the part")
+            legs = [joint_move(cell, q, q_to, track, t_to)]
+        return [_Move("air", legq, legt, -1, p, m.air_speed_mm_s) for legq, legt in legs]
 
     for pc in pieces:
         p, t0, t1 = pc.presentation, float(pc.track_mm[0]), float(pc.track_mm[-1])

@@ -82,7 +82,7 @@ class Clearance:
     def __init__(self, mesh, cell: CellConfig, part_to_base: np.ndarray):
         self.mesh = mesh
         self.cell = cell
-        self.base_to_part = np.linalg.inv(part_to_base)
+        self.part_to_base = part_to_base
         lo, hi = mesh.bounds if mesh is not None else (np.zeros(3), np.zeros(3))
         self.lo = lo - cell.motion.clearance_mm                 # the part's bounding box grown by the clearance
         self.hi = hi + cell.motion.clearance_mm
@@ -91,10 +91,7 @@ class Clearance:
     def to_part(self, presentation, track_mm) -> np.ndarray:
         """(m, 4, 4) robot base -> part frame for presentations (m,) or one, and track positions (m,)."""
         track = np.atleast_1d(np.asarray(track_mm, float))
-        T = np.broadcast_to(self.base_to_part[presentation], (len(track), 4, 4)).copy()
-        if self.cell.track is not None:
-            T[:, :3, 3] += (T[:, :3, :3] @ self.cell.track.axis) * track[:, None]
-        return T
+        return self.cell.base_to_part(np.broadcast_to(self.part_to_base[presentation], (len(track), 4, 4)), track)
 
     def exit_distance(self, point: np.ndarray, direction: np.ndarray) -> float:
         """How far from `point` along unit `direction` the grown bounding box is left (0 if outside)."""
@@ -226,11 +223,12 @@ def _around(cell, clear, qa, qb, presentation, track, depth=3) -> list[np.ndarra
     return None if second is None else first + second
 
 
-def air(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, presentation: int, ta: float, tb: float,
-        problems: list, what: str) -> list[tuple[np.ndarray, np.ndarray]]:
+def air(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, presentation: int, ta: float,
+        tb: float) -> list[tuple[np.ndarray, np.ndarray]] | None:
     """Air move (qa, track ta) -> (qb, track tb) that keeps the robot out of the part (see module docstring), as a
     list of legs (joints (m_i, 6), track (m_i,)); the robot stops between legs, so each leg is timed on its own and
-    no corner is cut. A track move is made first, in the lifted posture when the lift is needed."""
+    no corner is cut. A track move is made first, in the lifted posture when the lift is needed. None when no route
+    clear of the part is found."""
     direct = joint_move(cell, qa, qb, ta, tb)
     if not clear.move_hits(direct[0], presentation, direct[1]):
         return [direct]
@@ -267,8 +265,7 @@ def air(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, pres
             legs = [leg for leg in legs if len(leg[0]) > 1]
             if not any(clear.move_hits(q, presentation, t) for q, t in legs):
                 return legs
-    problems.append(f"{what}: no air route clear of the part was found; the robot crosses the part")
-    return [direct]
+    return None
 
 
 # Joint groups moved one after the other by _staged: the base (J1), the arm (J2, J3), the wrist (J4-J6).

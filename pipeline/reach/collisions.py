@@ -7,15 +7,6 @@ from ..robot.body import body_hits
 from ..robot.cell import CellConfig
 
 
-def base_to_part(cell: CellConfig, part_to_base: np.ndarray, track_mm: np.ndarray) -> np.ndarray:
-    """(Pp, D, 4, 4) robot base -> part frame per presentation and sample (the base shifted by the track)."""
-    inv = np.linalg.inv(part_to_base)
-    out = np.broadcast_to(inv[:, None], (*track_mm.shape, 4, 4)).copy()
-    if cell.track is not None:
-        out[..., :3, 3] += np.einsum("pij,j->pi", inv[:, :3, :3], cell.track.axis)[:, None] * track_mm[..., None]
-    return out
-
-
 ALL_CLEAR = -2    # `known` value: every state still valid at the sample has been checked and is clear
 
 

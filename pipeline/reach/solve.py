@@ -9,7 +9,7 @@ from ..robot.cell import CellConfig, Placement
 from ..robot.ik import candidates, reason_text
 from ..robot.opw import rot_z
 from ..robot.placement import choose_placement
-from .collisions import base_to_part, drop_colliding_samples, drop_colliding_states
+from .collisions import drop_colliding_samples, drop_colliding_states
 from .pieces import MAX_STEP_DEG, extend, presentation_plan, runs, smooth_piece, unwrap_path
 from .result import Piece, Reach
 from .samples import densify, reference_frames
@@ -53,7 +53,7 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
     if cell.placement != "auto":
         placement, share = None, 1.0
     elif placement is None:
-        placement, share = choose_placement(cell, tcp_part[~below], d_path[~below], bounds)
+        placement, share = choose_placement(cell, tcp_part[~below], d_path[~below], bounds, mesh)
     else:
         share = None                                  # not searched: the share reached, once known (below)
     part_to_base = cell.part_to_base(bounds, placement)
@@ -100,7 +100,7 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
     hit_link = np.full((n_pres, n_dense), -1, np.int8)
     known = np.full((n_pres, n_dense), -1)
     if mesh is not None and n_dense:
-        to_part = base_to_part(cell, part_to_base, track)                      # (Pp, D, 4, 4)
+        to_part = cell.base_to_part(part_to_base[:, None], track)                    # (Pp, D, 4, 4)
         for _ in range(COLLISION_ROUNDS):    # the rerun may pick states not checked yet: check again
             affected = drop_colliding_states(cell, mesh, cands, valid, states, to_part, hit_link, known)
             if not affected.any():

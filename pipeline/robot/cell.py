@@ -286,6 +286,16 @@ class CellConfig:
                 out.append(spin @ placed)
         return np.stack(out)
 
+    def base_to_part(self, part_to_base: np.ndarray, track_mm) -> np.ndarray:
+        """(..., 4, 4) robot base -> part frame for part -> base transforms (..., 4, 4) and track positions (...)
+        (broadcast): the inverse, with the base moved along the track."""
+        track = np.asarray(track_mm, float)
+        inv = np.linalg.inv(part_to_base)
+        out = np.broadcast_to(inv, (*np.broadcast_shapes(inv.shape[:-2], track.shape), 4, 4)).copy()
+        if self.track is not None:
+            out[..., :3, 3] += (out[..., :3, :3] @ self.track.axis) * track[..., None]
+        return out
+
     def to_dict(self) -> dict:
         d = asdict(self)
         d["robot"] = self.robot.to_dict()

@@ -5,14 +5,16 @@ distance_range_mm), the height of its lowest point above the floor (within heigh
 vertical. Each candidate is scored by the share of (a subsample of) the densified path samples that some
 presentation reaches, with the cell's track following the gun (over every sample, so that its smoothing window spans
 the same length of path as in reach), using the vectorised IK search (robot.ik.candidates) on all candidates at once.
-The robot body is not checked here (reach does it), so a cell keeps the part out of the arm's way with
-distance_range_mm.
+Given the part's mesh, the chosen placement is then scored again counting only postures whose robot body clears the
+part (robot.body); where the body costs it reach (an open container whose insides the forearm must enter), the
+search is rerun with the body checked, on a smaller subsample.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from .cell import CellConfig, Placement
+from .body import body_hits
 from .ik import candidates
 
 SAMPLES = 240          # path samples scored per candidate placement
@@ -20,38 +22,55 @@ SEARCH_ROLLS = 4       # gun rolls tried in the search (reach itself uses reach.
 DISTANCE_STEPS = 7
 HEIGHT_STEPS = 4
 YAW_STEP_DEG = 15.0
+BODY_SAMPLES = 120     # path samples scored with the robot body checked
+BODY_LOSS = 0.02       # share the body may cost the placement chosen by IK alone before the search is rerun
+SHORTLIST_LOSS = 0.05  # the rerun tries the grid placements that IK alone scored this close to the best
 
 
-def reachable_share(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray, bounds_mm: np.ndarray,
-                    placements: list[Placement], rolls: int = SEARCH_ROLLS, pick: np.ndarray | None = None
-                    ) -> np.ndarray:
-    """(k,) share of the TCP poses tcp_part[pick] reached under some presentation, for each placement. tcp_part:
-    (n, 4, 4) consecutive path samples (part frame, about motion.grid_mm apart, path ids `groups` (n,)), all of which
-    the track follows; pick: indices of the samples scored (default: all)."""
+def _solutions(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray, bounds_mm: np.ndarray,
+               placements: list[Placement], rolls: int, pick: np.ndarray):
+    """IK of the samples tcp_part[pick] under every presentation of every placement: (owner (m,) placement index
+    per presentation row, cands (m, k, S, 6), valid (m, k, S), base -> part (m, k, 4, 4))."""
     rolls_rad = np.arange(rolls) * (2 * np.pi / rolls)
-    pick = np.arange(len(tcp_part)) if pick is None else np.asarray(pick)
-    poses, owner = [], []
+    poses, owner, to_part = [], [], []
     for k, pl in enumerate(placements):
         for T in cell.part_to_base(bounds_mm, pl):
             tcp = T @ tcp_part[pick]
+            t = np.zeros(len(pick))
             if cell.track is not None:
-                t = cell.track.follow(tcp_part[:, :3, 3] @ T[:3, :3].T + T[:3, 3], groups, cell.motion.grid_mm)
-                tcp[:, :3, 3] -= t[pick, None] * cell.track.axis
+                t = cell.track.follow(tcp_part[:, :3, 3] @ T[:3, :3].T + T[:3, 3], groups, cell.motion.grid_mm)[pick]
+                tcp[:, :3, 3] -= t[:, None] * cell.track.axis
             poses.append(tcp)
             owner.append(k)
-    _, valid, _ = candidates(cell.robot, cell.flange_to_tcp(), np.concatenate(poses), rolls_rad,
-                             cell.reach.wrist_singularity_deg)
-    ok = valid.any(1).reshape(len(owner), len(pick))
-    share = np.zeros(len(placements))
-    for k in range(len(placements)):
-        share[k] = ok[np.asarray(owner) == k].any(0).mean()
-    return share
+            to_part.append(cell.base_to_part(T, t))
+    cands, valid, _ = candidates(cell.robot, cell.flange_to_tcp(), np.concatenate(poses), rolls_rad,
+                                 cell.reach.wrist_singularity_deg)
+    m, k = len(owner), len(pick)
+    return np.asarray(owner), cands.reshape(m, k, *cands.shape[1:]), valid.reshape(m, k, -1), np.stack(to_part)
+
+
+def reachable_share(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray, bounds_mm: np.ndarray,
+                    placements: list[Placement], rolls: int = SEARCH_ROLLS, pick: np.ndarray | None = None,
+                    mesh=None) -> np.ndarray:
+    """(k,) share of the TCP poses tcp_part[pick] reached under some presentation, for each placement. tcp_part:
+    (n, 4, 4) consecutive path samples (part frame, about motion.grid_mm apart, path ids `groups` (n,)), all of which
+    the track follows; pick: indices of the samples scored (default: all); mesh: the part, to count only postures
+    whose robot body clears it (robot.body)."""
+    pick = np.arange(len(tcp_part)) if pick is None else np.asarray(pick)
+    owner, cands, valid, to_part = _solutions(cell, tcp_part, groups, bounds_mm, placements, rolls, pick)
+    if mesh is not None:
+        row, sample, state = np.nonzero(valid)
+        hits = body_hits(cell.robot, cell.flange_to_nozzle(), mesh,
+                         cands[row, sample, state].astype(np.float64), to_part[row, sample])
+        valid[row[hits.any(1)], sample[hits.any(1)], state[hits.any(1)]] = False
+    ok = valid.any(-1)
+    return np.array([ok[owner == k].any(0).mean() for k in range(len(placements))])
 
 
 def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
-                     bounds_mm: np.ndarray) -> tuple[Placement, float]:
+                     bounds_mm: np.ndarray, mesh=None) -> tuple[Placement, float]:
     """The placement with the largest reachable share (see module docstring) and that share. tcp_part: (n, 4, 4)
-    TCP poses (part frame) along the paths, groups (n,) their path ids."""
+    TCP poses (part frame) along the paths, groups (n,) their path ids; mesh: the part, to weigh the robot body."""
     if len(tcp_part) == 0:
         return cell.default_placement(bounds_mm), 1.0
     pick = np.unique(np.linspace(0, len(tcp_part) - 1, min(SAMPLES, len(tcp_part))).astype(int))
@@ -78,26 +97,41 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
         reach_back = (np.cos(a) * corners[:, 0] - np.sin(a) * corners[:, 1]).max()   # corner nearest the robot
         return Placement(float(gap + reach_back), float(height), float(yaw))
 
-    def best(cands: list[tuple[float, float, float]]):
+    def best(cands: list[tuple[float, float, float]], body=None):
         placed = [at(*c) for c in cands]
-        share = reachable_share(cell, tcp_part, groups, bounds_mm, placed, pick=pick)
+        share = reachable_share(cell, tcp_part, groups, bounds_mm, placed, pick=pick if body is None else body,
+                                mesh=None if body is None else mesh)
         # among the best, the one nearest the default placement (the arm's comfortable middle)
         tied = np.flatnonzero(share >= share.max() - 1e-9)
         k = min(tied, key=lambda i: abs(placed[i].distance_mm - default.distance_mm)
                 + abs(placed[i].height_mm - default.height_mm) + abs(placed[i].yaw_deg))
-        return cands[k], float(share[k])
+        return cands[k], float(share[k]), share
 
-    grid = [(g, h, 0.0) for g in gaps for h in heights]
-    (g, h, y), score = best(grid)
-    if len(yaws) > 1:
-        (g2, h2, y2), s2 = best([(g, h, yaw) for yaw in yaws])
-        if s2 > score:
-            (g, h, y), score = (g2, h2, y2), s2
+    def refine(g, h, y, score, body=None):
+        """The best of the half-steps around (g, h, y), if better."""
+        fine = [(float(np.clip(g + a, g_lo, g_hi)), float(np.clip(h + b, h_lo, h_hi)), y)
+                for a in ((-dg, 0.0, dg) if len(gaps) > 1 else (0.0,)) for b in (-dh, 0.0, dh)]
+        (g2, h2, y2), s2, _ = best(fine, body)
+        return ((g2, h2, y2), s2) if s2 > score else ((g, h, y), score)
+
     dh = (h_hi - h_lo) / max(HEIGHT_STEPS - 1, 1) / 2
     dg = (g_hi - g_lo) / (DISTANCE_STEPS - 1) / 2
-    fine = [(float(np.clip(g + a, g_lo, g_hi)), float(np.clip(h + b, h_lo, h_hi)), y)
-            for a in ((-dg, 0.0, dg) if len(gaps) > 1 else (0.0,)) for b in (-dh, 0.0, dh)]
-    (g2, h2, y2), s2 = best(fine)
-    if s2 > score:
-        (g, h, y), score = (g2, h2, y2), s2
-    return at(g, h, y), score
+    grid = [(g, h, 0.0) for g in gaps for h in heights]
+    (g, h, y), score, grid_share = best(grid)
+    if len(yaws) > 1:
+        (g2, h2, y2), s2, _ = best([(g, h, yaw) for yaw in yaws])
+        if s2 > score:
+            (g, h, y), score = (g2, h2, y2), s2
+    (g, h, y), score = refine(g, h, y, score)
+    if mesh is None:
+        return at(g, h, y), score
+    # The robot body: where it costs the chosen placement reach, search again counting only clear postures, over
+    # the grid placements the arm reaches nearly as well.
+    body = pick[::max(1, len(pick) // BODY_SAMPLES)]
+    clear = reachable_share(cell, tcp_part, groups, bounds_mm, [at(g, h, y)], pick=body, mesh=mesh)[0]
+    if clear >= score - BODY_LOSS:
+        return at(g, h, y), float(clear)
+    shortlist = [(c[0], c[1], y) for c, s in zip(grid, grid_share) if s >= score - SHORTLIST_LOSS]
+    (g2, h2, y2), s2, _ = best(shortlist + [(g, h, y)], body)
+    (g, h, y), score = refine(g2, h2, y2, s2, body) if s2 > clear else ((g, h, y), clear)
+    return at(g, h, y), float(score)
