@@ -134,3 +134,29 @@ def test_turntable_index_between_front_and_back_of_a_cuboid():
         j += 1
     assert traj.time_s[j - 1] - traj.time_s[i - 1] >= cell.presentation.index_time_s - 1e-9
     assert verify(traj, cell) == [] and traj.problems == ()
+
+
+def test_no_air_move_goes_through_the_part_inside_an_open_crate():
+    """The floor of an open crate, reached over its rim: the strokes fall into pieces in arm configurations that
+    few air moves join. A piece the robot cannot reach from the last one goes via home; it leaves a piece the way it
+    came when no route home is found; a piece no clear move reaches even from home is reported and left unpainted.
+    The program touches the part nowhere and still paints most of the floor it reaches."""
+    from helpers import open_crate
+
+    from ocmg.motion.route import Clearance
+
+    mesh = open_crate()
+    rows = [np.stack([np.array([-600.0, 600.0])[:: 1 if i % 2 == 0 else -1], np.full(2, y), np.full(2, 20.0)], 1)
+            for i, y in enumerate(np.arange(-400.0, 401.0, 100.0))]
+    floor = np.concatenate(rows)
+    paths = Paths.from_list([(floor, np.tile([0.0, 0.0, -1.0], (len(floor), 1)))])
+    cell = default_cell()
+    rch = reach(paths, cell, mesh.bounds, mesh)
+    traj = retime(paths, rch, cell, mesh)
+    assert not any("hits the part" in p or "crosses" in p or "inside" in p for p in traj.problems), traj.problems
+    clear = Clearance(mesh, cell, rch.part_to_base)
+    assert not clear.link_hits(traj.joints_deg, traj.presentation, traj.track_mm).any()
+    left_out = sum(int(p.split("piece of ")[1].split()[0]) for p in traj.problems
+                   if "not painted: no air move clear of the part reaches it" in p)
+    painted = sum(len(pc.dense) for pc in rch.pieces if len(pc.dense) >= 2) - left_out
+    assert painted > 2 * left_out, (painted, left_out)

@@ -4,9 +4,14 @@ Motion plan: start at the cell's home posture; pieces run grouped by presentatio
 index per presentation used), within a presentation the piece whose start the robot reaches soonest first; before
 a presentation change the robot parks at home and the program waits index_time_s. Each piece is an air move to its
 approach, the approach along the spray axis, the run-in (the piece's own line, gun off), the piece with the gun on,
-the run-out and the retract. The run-in, the piece and the run-out are one timed move, so the gun
-is switched on and off at painting speed. The end is home again. The robot body is checked against the part at every
-sample produced, air moves included; hits are listed like unreachable poses (path, index, link).
+the run-out and the retract. The run-in, the piece and the run-out are one timed move, so the gun is switched on and
+off at painting speed. The end is home again.
+
+No move the plan makes goes through the part: the robot always knows a clear way home (routed, or else back the way
+it came with the gun off); a piece it cannot reach clear of the part from the last one is reached from home, and a
+piece it cannot reach even from home is left unpainted and reported. The robot body is checked against the part at
+every sample produced; what still hits (between checked painting samples) is listed like an unreachable pose (path,
+index, link).
 """
 from __future__ import annotations
 
@@ -18,7 +23,7 @@ from ..paths import Paths
 from ..reach import Reach
 from ..robot.body import LINKS
 from ..robot.cell import CellConfig
-from .route import Clearance, air, joint_move, off_line, run_line
+from .route import Clearance, air, off_line, run_line
 from .timing import hold, time_move
 from .trajectory import Trajectory
 
@@ -74,45 +79,59 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
     m = cell.motion
     moves: list[_Move] = []
     pieces = _order(rch, cell)
-    q, track, pres, at_home = home, 0.0, (pieces[0].presentation if pieces else 0), True
+    q, track, pres = home, 0.0, (pieces[0].presentation if pieces else 0)
     first_pres = pres
     painted = {pc.path for pc in pieces}
     problems += [f"path {path}: nothing reachable to paint; skipped" for path in range(paths.n_paths)
                  if path not in painted]
 
-    def air_to(q_to, t_to, p, what):
-        """The air move's legs; where no route clear of the part is found, the direct move, reported."""
-        legs = air(cell, clear, q, q_to, p, track, t_to)
-        if legs is None:
-            problems.append(f"{what}: no air route clear of the part was found; the robot crosses the part")
-            legs = [joint_move(cell, q, q_to, track, t_to)]
-        return [_Move("air", legq, legt, -1, p, m.air_speed_mm_s) for legq, legt in legs]
+    def air_legs(route, p):
+        return [_Move("air", legq, legt, -1, p, m.air_speed_mm_s) for legq, legt in route]
 
+    way_home: list = []      # legs (joints, track) from where the robot is to home, all clear of the part
     for pc in pieces:
         p, t0, t1 = pc.presentation, float(pc.track_mm[0]), float(pc.track_mm[-1])
+        notes: list[str] = []
         run_in = _clear_part(clear, run_line(cell, pc.joints_deg[0], pc.joints_deg[1], m.run_in_mm), p, t0)[::-1]
         run_out = _clear_part(clear, run_line(cell, pc.joints_deg[-1], pc.joints_deg[-2], m.run_in_mm), p, t1)
         stroke = np.concatenate([run_in[:-1], pc.joints_deg, run_out[1:]])
         stroke_track = np.concatenate([np.full(len(run_in) - 1, t0), pc.track_mm, np.full(len(run_out) - 1, t1)])
-        approach = _clear_part(clear, off_line(cell, stroke[0], m.approach_mm, pc.path, "approach", problems), p,
+        approach = _clear_part(clear, off_line(cell, stroke[0], m.approach_mm, pc.path, "approach", notes), p,
                                t0)[::-1]
+        retract = _clear_part(clear, off_line(cell, stroke[-1], m.retract_mm, pc.path, "retract", notes), p, t1)
+        # In: from here, or else home first (the clear way back) and in from there.
+        route_in = None if p != pres or not way_home else air(cell, clear, q, approach[0], p, track, t0)
+        via_home = route_in is None
+        if via_home:
+            route_in = air(cell, clear, home, approach[0], p, track, t0)
+        if route_in is None:  # a program that drives through the part is worth less than one piece's paint
+            problems.append(f"path {pc.path}: piece of {len(pc.dense)} samples not painted: no air move clear of "
+                            "the part reaches it")
+            continue
+        problems += notes
+        if via_home:
+            moves += air_legs(way_home, pres)
+            way_home = []
         if p != pres:
-            if not at_home:
-                moves += air_to(home, track, pres, f"air move home before presentation {p}")
             moves.append(_Move("wait", home[None], np.array([track]), -1, p, 0.0, cell.presentation.index_time_s))
-            q, pres, at_home = home, p, True
-        moves += air_to(approach[0], t0, p, f"air move to path {pc.path}")
+            pres = p
+        moves += air_legs(route_in, p)
         if len(approach) > 1:
             moves.append(_Move("approach", approach, np.full(len(approach), t0), -1, p, m.approach_speed_mm_s))
         first = len(run_in) - 1
         moves.append(_Move("paint", stroke, stroke_track, pc.path, p, m.paint_speed_mm_s,
                            paint=(first, first + len(pc.joints_deg) - 1)))
-        retract = _clear_part(clear, off_line(cell, stroke[-1], m.retract_mm, pc.path, "retract", problems), p, t1)
         if len(retract) > 1:
             moves.append(_Move("retract", retract, np.full(len(retract), t1), -1, p, m.approach_speed_mm_s))
-        q, track, at_home = retract[-1], t1, False
-    if not at_home:
-        moves += air_to(home, track, pres, "air move home at the end")
+        # Out: routed home, or else back the way the robot came (every leg of it checked clear), gun off.
+        out = air(cell, clear, retract[-1], home, p, t1, t1)
+        if out is None:
+            out = [(retract[::-1], np.full(len(retract), t1)), (stroke[::-1], stroke_track[::-1]),
+                   (approach[::-1], np.full(len(approach), t0))]
+            out += [(legq[::-1], legt[::-1]) for legq, legt in route_in[::-1]] + way_home
+            out = [leg for leg in out if len(leg[0]) > 1]
+        q, track, way_home = retract[-1], t1, out
+    moves += air_legs(way_home, pres)
     if not moves:
         moves.append(_Move("wait", home[None], np.zeros(1), -1, first_pres, 0.0, 0.0))
     return _sample(cell, rch, moves, clear, problems)

@@ -6,7 +6,7 @@ after it (the gun is off there). Lines are solved with the IK nearest the previo
 stop where the robot cannot go on continuously. Air moves are linear in joint space (and track). A move that would
 put the robot (robot.body capsules) into the part, or the nozzle across its surface, is replaced by a lifted route:
 back off along the spray axis out of the part's bounding box grown by clearance_mm, go around it through via postures
-on that box, or else through the home posture, come in along the next spray axis; or else it is reported.
+on that box, or else through the home posture, come in along the next spray axis; or else there is none (None).
 """
 from __future__ import annotations
 
@@ -153,7 +153,7 @@ def _lift(cell: CellConfig, clear: Clearance, q: np.ndarray, presentation: int, 
     """Cartesian line from posture q, orientation kept, until the nozzle leaves the part's grown bounding box: back
     along the spray axis, or else along a box axis (part frame; not down) or halfway between it and the back-off,
     the one that leaves the box soonest first (e.g. out of a window frame's plane from a pass inside an opening).
-    The first line the robot runs whole and clear of the part is taken; else the back-off as far as the robot gets.
+    The first line the robot runs whole and clear of the part is taken; else none (the route starts at q).
     Returns joints (m, 6)."""
     T = cell.tcp_poses(q)[0]
     nozzle = clear.nozzles(q[None], presentation, track)[0]
@@ -165,16 +165,14 @@ def _lift(cell: CellConfig, clear: Clearance, q: np.ndarray, presentation: int, 
         ((clear.exit_distance(nozzle, d), d) for d in axes + slants), key=lambda e: e[0])
     if exits[0][0] <= 0:
         return q[None]
-    first = None
     for t, d in exits:
         T1 = T.copy()
         T1[:3, 3] += t * (part_rot.T @ d)
         out = line(cell, q, T, T1)
-        first = out if first is None else first
         moved = float(np.linalg.norm(cell.tcp_poses(out[-1])[0, :3, 3] - T[:3, 3]))
         if moved >= t - 1.0 and not clear.move_hits(out, presentation, track):
             return out
-    return first
+    return q[None]
 
 def _rise(cell: CellConfig, clear: Clearance, q: np.ndarray, presentation: int, track: float) -> np.ndarray:
     """Cartesian line straight up (cell z) from posture q until the nozzle is above the part's grown bounding box,
