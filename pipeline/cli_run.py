@@ -141,6 +141,8 @@ def run(inputs, out_dir, model, paths_dir, planner, repair, coverage_target, cel
                       f"coverage {cov}, unreachable poses {s['unreachable_poses']}")
             if s.get("unreached_length_mm"):
                 detail += f" ({s['unreached_length_mm'] / 1000:.2f} m of path not reached)"
+            if s.get("unpainted_pieces"):
+                detail += f", {len(s['unpainted_pieces'])} reached piece(s) left unpainted (no clear air move)"
             pl = s.get("placement") or {}
             if pl.get("mode") == "auto":
                 detail += (f"; placed {pl['distance_mm']:.0f} mm out, {pl['height_mm']:.0f} mm up, "

@@ -200,12 +200,14 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
         "coverage": None if coverage is None else round(coverage.absolute_coverage, 4),
         "coverage_figures": None if coverage is None else
         {k: v for k, v in coverage.figures().items() if k != "uncovered_faces"},
-        "reachable": not unreachable and not reached.unreached_stretches,
+        "reachable": not unreachable and not reached.unreached_stretches and not trajectory.left_out,
         "unreachable_poses": len(reached.unreachable),
         "unreachable": unreachable,
         "unreached_length_mm": round(sum(length for _, _, length, _ in reached.unreached_stretches), 1),
         "unreached_stretches": [{"path": int(path), "after_index": int(i), "length_mm": length, "reason": why}
                                 for path, i, length, why in reached.unreached_stretches],
+        "unpainted_pieces": [{"path": int(path), "samples": int(n), "reason": "no air move clear of the part "
+                              "reaches it"} for path, n in trajectory.left_out],
         "presentations_used": sorted({int(p) for p in reached.presentation if p >= 0}),
         "placement": reached.placement_dict(settings.cell),
         "problems": problems,

@@ -156,7 +156,7 @@ def test_no_air_move_goes_through_the_part_inside_an_open_crate():
     assert not any("hits the part" in p or "crosses" in p or "inside" in p for p in traj.problems), traj.problems
     clear = Clearance(mesh, cell, rch.part_to_base)
     assert not clear.link_hits(traj.joints_deg, traj.presentation, traj.track_mm).any()
-    left_out = sum(int(p.split("piece of ")[1].split()[0]) for p in traj.problems
-                   if "not painted: no air move clear of the part reaches it" in p)
+    left_out = sum(n for _, n in traj.left_out)
+    assert 0 < sum("not painted: no air move clear" in p for p in traj.problems) <= len(traj.left_out)
     painted = sum(len(pc.dense) for pc in rch.pieces if len(pc.dense) >= 2) - left_out
     assert painted > 2 * left_out, (painted, left_out)

@@ -88,6 +88,7 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
     def air_legs(route, p):
         return [_Move("air", legq, legt, -1, p, m.air_speed_mm_s) for legq, legt in route]
 
+    left_out: list[tuple[int, int]] = []
     way_home: list = []      # legs (joints, track) from where the robot is to home, all clear of the part
     for pc in pieces:
         p, t0, t1 = pc.presentation, float(pc.track_mm[0]), float(pc.track_mm[-1])
@@ -105,8 +106,10 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
         if via_home:
             route_in = air(cell, clear, home, approach[0], p, track, t0)
         if route_in is None:  # a program that drives through the part is worth less than one piece's paint
-            problems.append(f"path {pc.path}: piece of {len(pc.dense)} samples not painted: no air move clear of "
-                            "the part reaches it")
+            pose = int(rch.dense_pose_index[pc.dense[0]]) - rch.path_slice(pc.path).start
+            problems.append(f"path {pc.path}: piece from pose {pose} ({len(pc.dense)} samples) not painted: no air "
+                            "move clear of the part reaches it")
+            left_out.append((pc.path, len(pc.dense)))
             continue
         problems += notes
         if via_home:
@@ -134,7 +137,7 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
     moves += air_legs(way_home, pres)
     if not moves:
         moves.append(_Move("wait", home[None], np.zeros(1), -1, first_pres, 0.0, 0.0))
-    return _sample(cell, rch, moves, clear, problems)
+    return _sample(cell, rch, moves, clear, problems, tuple(left_out))
 
 
 def _clear_part(clear: Clearance, joints_deg: np.ndarray, presentation: int, track_mm: float) -> np.ndarray:
@@ -146,7 +149,8 @@ def _clear_part(clear: Clearance, joints_deg: np.ndarray, presentation: int, tra
     return joints_deg[:1 + (int(np.argmax(hits)) if hits.any() else len(hits))]
 
 
-def _sample(cell: CellConfig, rch: Reach, moves: list[_Move], clear: Clearance, problems: list) -> Trajectory:
+def _sample(cell: CellConfig, rch: Reach, moves: list[_Move], clear: Clearance, problems: list,
+            left_out: tuple = ()) -> Trajectory:
     """Time every move, sample it (at most sample_dt_s apart, and exactly where the gun switches), and join the
     samples into a Trajectory."""
     dt = cell.motion.sample_dt_s
@@ -204,7 +208,7 @@ def _sample(cell: CellConfig, rch: Reach, moves: list[_Move], clear: Clearance, 
     return Trajectory(time_s=cat["t"], path_id=cat["path"].astype(int), positions_mm=positions, approach=approach,
                       speed_mm_s=cat["speed"], spray=cat["spray"].astype(bool), presentation=pres.astype(int),
                       presentation_change=cat["change"], joints_deg=cat["q"], tcp_pose_base=tcp,
-                      problems=tuple(dict.fromkeys(problems)), track_mm=cat["track"])
+                      problems=tuple(dict.fromkeys(problems)), track_mm=cat["track"], left_out=left_out)
 
 
 def _final_check(clear: Clearance, q, track, pres, spray, path, rch: Reach, positions, problems: list) -> None:

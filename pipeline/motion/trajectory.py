@@ -23,6 +23,8 @@ class Trajectory:
     tcp_pose_base:  (n, 4, 4) TCP pose in the robot base frame (z = spray direction), from the joints.
     problems:       what could not be done as asked (split strokes, shortened approaches, air moves through the part).
     track_mm:       (n,) position of the robot on its linear track (7th axis); zeros in a cell without a track.
+    left_out:       (path, dense samples) of each reached piece left unpainted: no air move clear of the part
+                    reaches it.
     """
 
     time_s: np.ndarray
@@ -37,6 +39,7 @@ class Trajectory:
     tcp_pose_base: np.ndarray
     problems: tuple[str, ...]
     track_mm: np.ndarray = None  # type: ignore[assignment]  # None -> zeros (no track)
+    left_out: tuple[tuple[int, int], ...] = ()
 
     def __post_init__(self):
         if self.track_mm is None:

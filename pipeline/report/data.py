@@ -210,8 +210,8 @@ def _coarse_input_mesh(mesh: trimesh.Trimesh, subdivide: bool = True) -> tuple[n
 
 
 def reachability_text(summary: dict) -> str:
-    """What the part's summary says of reach, in a few words: 'all poses reachable', else the unreachable poses
-    and the path length lost between reached poses."""
+    """What the part's summary says of reach, in a few words: 'all poses reachable', else the unreachable poses,
+    the path length lost between reached poses and the reached pieces no clear air move leads to."""
     if summary.get("reachable"):
         return "all poses reachable"
     out = []
@@ -219,4 +219,6 @@ def reachability_text(summary: dict) -> str:
         out.append(f"{summary['unreachable_poses']} unreachable poses")
     if summary.get("unreached_length_mm"):
         out.append(f"{summary['unreached_length_mm'] / 1000:.2f} m of path not reached")
+    if summary.get("unpainted_pieces"):
+        out.append(f"{len(summary['unpainted_pieces'])} reached pieces left unpainted (no clear air move)")
     return ", ".join(out) or "not reachable"
