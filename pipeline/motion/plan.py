@@ -162,7 +162,7 @@ def _sample(cell: CellConfig, rch: Reach, moves: list[_Move], clear: Clearance, 
             fn, duration, u_at = hold(cell, mv.joints_deg[0], float(mv.track_mm[0])), mv.wait_s, None
             pending_change = True
         else:
-            fn, duration, u_at = time_move(cell, mv.joints_deg, mv.track_mm, mv.speed_mm_s, optimal=mv.kind == "paint")
+            fn, duration, u_at = _timed(cell, clear, mv)
         if duration <= 0.0 and chunks:
             continue                             # nothing moves; a pending presentation flag goes to the next sample
         n = max(1, int(np.ceil(duration / dt)))
@@ -209,6 +209,22 @@ def _sample(cell: CellConfig, rch: Reach, moves: list[_Move], clear: Clearance, 
                       speed_mm_s=cat["speed"], spray=cat["spray"].astype(bool), presentation=pres.astype(int),
                       presentation_change=cat["change"], joints_deg=cat["q"], tcp_pose_base=tcp,
                       problems=tuple(dict.fromkeys(problems)), track_mm=cat["track"], left_out=left_out)
+
+
+def _timed(cell: CellConfig, clear: Clearance, mv: _Move):
+    """time_move for one move; where the timed samples put the robot into the part (the cubic spline swings out
+    between postures the checks passed), timed again through the monotone spline where toppra can."""
+    optimal = mv.kind == "paint"
+    fn, duration, u_at = time_move(cell, mv.joints_deg, mv.track_mm, mv.speed_mm_s, optimal=optimal)
+    if clear.mesh is None or duration <= 0.0:
+        return fn, duration, u_at
+    q, track = fn(np.linspace(0.0, duration, max(2, int(np.ceil(duration / cell.motion.sample_dt_s)) + 1)))[:2]
+    if clear.link_hits(q, mv.presentation, track).any():
+        try:
+            return time_move(cell, mv.joints_deg, mv.track_mm, mv.speed_mm_s, optimal=optimal, monotone=True)
+        except RuntimeError:       # toppra finds no timing on it: keep the cubic one (the final check reports)
+            pass
+    return fn, duration, u_at
 
 
 def _final_check(clear: Clearance, q, track, pres, spray, path, rch: Reach, positions, problems: list) -> None:

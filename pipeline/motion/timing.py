@@ -81,11 +81,37 @@ def _overshoot(path, data, vel: np.ndarray, acc: np.ndarray, cap_m_s: float) -> 
     return (worst > 1.01).reshape(-1, len(frac)).any(1)
 
 
+class _MonotonePath(ta.interpolator.AbstractGeometricPath):
+    """A shape-preserving (PCHIP) spline through the samples, channels (m, k) over s (m,): between two samples a
+    channel stays between their values, so the timed postures do not swing out of the ones the reach and clearance
+    checks passed (a cubic spline overshoots where the steps are uneven, e.g. the wrist near its singularity)."""
+
+    def __init__(self, s: np.ndarray, channels: np.ndarray):
+        from scipy.interpolate import PchipInterpolator
+
+        self._f = [PchipInterpolator(s, channels, axis=0)]
+        self._f += [self._f[0].derivative(1), self._f[0].derivative(2)]
+        self._interval = np.array([s[0], s[-1]])
+        self._dof = channels.shape[1]
+
+    def __call__(self, path_positions, order: int = 0) -> np.ndarray:
+        return self._f[order](path_positions)
+
+    @property
+    def dof(self) -> int:
+        return self._dof
+
+    @property
+    def path_interval(self):
+        return self._interval
+
+
 class _TimingPath:
-    """One move as a path for timing: the spline of [6 joints, TCP x, y, z, TCP travel u, (track)] over the path
+    """One move as a path for timing: the spline (cubic, or monotone) of [6 joints, TCP x, y, z, TCP travel u, (track)] over the path
     parameter s, its limits per channel and the TCP cap."""
 
-    def __init__(self, cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, speed_mm_s: float):
+    def __init__(self, cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, speed_mm_s: float,
+                 monotone: bool = False):
         self.with_track = cell.track is not None
         self.fixed_track = float(track_mm[0])
         xyz = cell.tcp_poses(joints_deg, track_mm)[:, :3, 3] / 1000.0                   # m, cell frame
@@ -104,7 +130,8 @@ class _TimingPath:
         u = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(xyz, axis=0), axis=1))]
         channels = [q, xyz, u[:, None]] + ([tr[:, None]] if self.with_track else [])
         self.s = s
-        self.path = ta.SplineInterpolator(s, np.concatenate(channels, axis=1))
+        spline = _MonotonePath if monotone else ta.SplineInterpolator
+        self.path = spline(s, np.concatenate(channels, axis=1))
         big = 1e3
         self.vel = np.concatenate([np.radians(np.asarray(cell.robot.velocity_deg_s)), [big] * 4,
                                    [cell.track.velocity_mm_s / 1000.0] if self.with_track else []])
@@ -129,7 +156,7 @@ class _TimingPath:
 
 
 def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, speed_mm_s: float,
-              optimal: bool = True):
+              optimal: bool = True, monotone: bool = False):
     """Time one rest-to-rest move (joints (m, 6) deg, track positions (m,) mm). Returns a function
     t -> (joints_deg, track_mm, tcp_cell_mm, speed_mm_s, u_m), the duration (s) and u_m (m,), the TCP arc length (m)
     at each given sample (to find where a stretch of the move starts and ends). The path parameter s grows smoothly
@@ -139,8 +166,10 @@ def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, sp
     optimal: toppra's time-optimal profile (painting moves: the TCP holds the cap wherever the joints allow), on
     gridpoints GRID_DENSITY per grid_mm, more where joints turn fast (at least one per GRID_JOINT_DEG), and more
     again where a limit is exceeded between gridpoints. Otherwise _profile on the same gridpoints (approach,
-    retract, air moves: a little slower than optimal where acceleration binds, at a fraction of a toppra solve)."""
-    mv = _TimingPath(cell, joints_deg, track_mm, speed_mm_s)
+    retract, air moves: a little slower than optimal where acceleration binds, at a fraction of a toppra solve).
+    monotone: through a shape-preserving spline (_MonotonePath), for a move whose cubic spline swings the robot
+    into the part between its samples; a little slower where the joints turn unevenly."""
+    mv = _TimingPath(cell, joints_deg, track_mm, speed_mm_s, monotone)
     if mv.still:
         return hold(cell, joints_deg[0], float(track_mm[0])), 0.0, np.zeros(len(joints_deg))
     if not optimal:
