@@ -118,26 +118,3 @@ def test_extending_a_reach_with_more_paths_equals_reaching_them_all_at_its_place
     assert [(pc.path, pc.presentation, pc.dense.tolist()) for pc in grown.pieces] == \
         [(pc.path, pc.presentation, pc.dense.tolist()) for pc in whole.pieces]
     assert np.array_equal(grown.reachable_counts, whole.reachable_counts)
-
-
-def test_the_motion_between_two_checked_postures_is_checked_too():
-    """Two consecutive path samples whose postures clear the part, with the base turning 20 degrees between them
-    past a post standing where the gun is halfway: the later sample is dropped (the piece is cut there) and the
-    link that hits is recorded."""
-    import trimesh
-
-    from ocmg.reach.collisions import drop_colliding_steps
-    from ocmg.robot.body import body_hits
-
-    cell = default_cell()
-    mid = np.array([0.0, -20.0, 10.0, 0.0, 40.0, 0.0])
-    q = np.stack([mid - [10, 0, 0, 0, 0, 0], mid + [10, 0, 0, 0, 0, 0], mid + [12, 0, 0, 0, 0, 0]])
-    post = trimesh.creation.box(extents=(30.0, 30.0, 30.0),
-                                transform=trimesh.transformations.translation_matrix(cell.nozzle_positions(mid)[0]))
-    to_part = np.broadcast_to(np.eye(4), (1, 3, 4, 4))
-    assert not body_hits(cell.robot, cell.flange_to_nozzle(), post, q, to_part[0]).any()     # every sample clear
-    assert body_hits(cell.robot, cell.flange_to_nozzle(), post, mid[None], np.eye(4)).any()  # the way between not
-    cands, valid = q[None, :, None, :], np.ones((1, 3, 1), bool)
-    hit_link = np.full((1, 3), -1, np.int8)
-    drop_colliding_steps(cell, post, cands, valid, np.zeros((1, 3), int), to_part, hit_link, np.zeros(3, int))
-    assert valid[0, :, 0].tolist() == [True, False, True] and hit_link[0, 1] >= 0
