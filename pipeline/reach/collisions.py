@@ -57,20 +57,3 @@ def drop_colliding_samples(cell: CellConfig, mesh, cands, valid, states, to_part
         bad = hits.any(1)
         valid[p, idx[bad]] = False
         hit_link[p, idx[bad]] = np.argmax(hits[bad], axis=1)
-
-
-def drop_colliding_steps(cell: CellConfig, mesh, cands, valid, states, to_part, hit_link, dense_path) -> None:
-    """The motion between consecutive samples of a path: where the posture halfway between their chosen states hits
-    the part (a wrist turning fast, or a link grazing an edge the capsule rays of both ends miss), the later sample
-    becomes unreachable from that presentation (the piece is cut there)."""
-    for p in range(valid.shape[0]):
-        ok = valid[p].any(-1)
-        q = cands[p, np.arange(len(ok)), states[p]].astype(np.float64)
-        step = np.flatnonzero(ok[1:] & ok[:-1] & (dense_path[1:] == dense_path[:-1]))
-        if len(step) == 0:
-            continue
-        hits = body_hits(cell.robot, cell.flange_to_nozzle(), mesh, (q[step] + q[step + 1]) / 2, to_part[p, step + 1])
-        bad = step[hits.any(1)] + 1
-        valid[p, bad] = False
-        hit_link[p, bad] = np.argmax(hits[hits.any(1)], axis=1)
-

@@ -9,7 +9,7 @@ from ..robot.cell import CellConfig, Placement
 from ..robot.ik import candidates, reason_text
 from ..robot.opw import rot_z
 from ..robot.placement import choose_placement
-from .collisions import drop_colliding_samples, drop_colliding_states, drop_colliding_steps
+from .collisions import drop_colliding_samples, drop_colliding_states
 from .pieces import MAX_STEP_DEG, extend, presentation_plan, runs, smooth_piece, unwrap_path
 from .result import Piece, Reach
 from .samples import densify, reference_frames
@@ -108,7 +108,6 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
             resolve(affected)
         else:                                # the last rerun's states are unchecked: where they hit, unreachable
             drop_colliding_samples(cell, mesh, cands, valid, states, to_part, hit_link, known)
-        drop_colliding_steps(cell, mesh, cands, valid, states, to_part, hit_link, d_path)
     ok = valid.any(-1)                                                           # (Pp, D)
     reasons[(~ok) & (hit_link >= 0)] = COLLISION
 
