@@ -88,8 +88,21 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
     def air_legs(route, p):
         return [_Move("air", legq, legt, -1, p, m.air_speed_mm_s) for legq, legt in route]
 
+    def way_home(at) -> list:
+        """Legs (joints, track) home from `at`, all clear of the part: routed from the first place on the way back
+        that has a route (a piece's retract end), else back the way the robot came, gun off. at: None (home) or
+        (retract end (6,), track, presentation, the legs back to where it came from, the `at` it came from)."""
+        legs = []
+        while at is not None:
+            q_end, t_end, p_end, back, came_from = at
+            routed = air(cell, clear, q_end, home, p_end, t_end, t_end)
+            if routed is not None:
+                return legs + routed
+            legs, at = legs + back, came_from
+        return legs
+
     left_out: list[tuple[int, int]] = []
-    way_home: list = []      # legs (joints, track) from where the robot is to home, all clear of the part
+    here = None              # where the robot is, for way_home (None: at home)
     for pc in pieces:
         p, t0, t1 = pc.presentation, float(pc.track_mm[0]), float(pc.track_mm[-1])
         notes: list[str] = []
@@ -101,7 +114,7 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
                                t0)[::-1]
         retract = _clear_part(clear, off_line(cell, stroke[-1], m.retract_mm, pc.path, "retract", notes), p, t1)
         # In: from here, or else home first (the clear way back) and in from there.
-        route_in = None if p != pres or not way_home else air(cell, clear, q, approach[0], p, track, t0)
+        route_in = None if p != pres or here is None else air(cell, clear, q, approach[0], p, track, t0)
         via_home = route_in is None
         if via_home:
             route_in = air(cell, clear, home, approach[0], p, track, t0)
@@ -113,8 +126,8 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
             continue
         problems += notes
         if via_home:
-            moves += air_legs(way_home, pres)
-            way_home = []
+            moves += air_legs(way_home(here), pres)
+            here = None
         if p != pres:
             moves.append(_Move("wait", home[None], np.array([track]), -1, p, 0.0, cell.presentation.index_time_s))
             pres = p
@@ -126,15 +139,12 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
                            paint=(first, first + len(pc.joints_deg) - 1)))
         if len(retract) > 1:
             moves.append(_Move("retract", retract, np.full(len(retract), t1), -1, p, m.approach_speed_mm_s))
-        # Out: routed home, or else back the way the robot came (every leg of it checked clear), gun off.
-        out = air(cell, clear, retract[-1], home, p, t1, t1)
-        if out is None:
-            out = [(retract[::-1], np.full(len(retract), t1)), (stroke[::-1], stroke_track[::-1]),
-                   (approach[::-1], np.full(len(approach), t0))]
-            out += [(legq[::-1], legt[::-1]) for legq, legt in route_in[::-1]] + way_home
-            out = [leg for leg in out if len(leg[0]) > 1]
-        q, track, way_home = retract[-1], t1, out
-    moves += air_legs(way_home, pres)
+        # The way back out (every leg of it checked clear), should no route home be found from here.
+        back = [(retract[::-1], np.full(len(retract), t1)), (stroke[::-1], stroke_track[::-1]),
+                (approach[::-1], np.full(len(approach), t0))]
+        back = [leg for leg in back + [(legq[::-1], legt[::-1]) for legq, legt in route_in[::-1]] if len(leg[0]) > 1]
+        q, track, here = retract[-1], t1, (retract[-1], t1, p, back, here)
+    moves += air_legs(way_home(here), pres)
     if not moves:
         moves.append(_Move("wait", home[None], np.zeros(1), -1, first_pres, 0.0, 0.0))
     return _sample(cell, rch, moves, clear, problems, tuple(left_out))

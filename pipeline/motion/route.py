@@ -91,7 +91,7 @@ class Clearance:
     def to_part(self, presentation, track_mm) -> np.ndarray:
         """(m, 4, 4) robot base -> part frame for presentations (m,) or one, and track positions (m,)."""
         track = np.atleast_1d(np.asarray(track_mm, float))
-        return self.cell.base_to_part(np.broadcast_to(self.part_to_base[presentation], (len(track), 4, 4)), track)
+        return self.cell.base_to_part(self.part_to_base[presentation], track)
 
     def exit_distance(self, point: np.ndarray, direction: np.ndarray) -> float:
         """How far from `point` along unit `direction` the grown bounding box is left (0 if outside)."""
