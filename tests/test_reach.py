@@ -118,3 +118,36 @@ def test_extending_a_reach_with_more_paths_equals_reaching_them_all_at_its_place
     assert [(pc.path, pc.presentation, pc.dense.tolist()) for pc in grown.pieces] == \
         [(pc.path, pc.presentation, pc.dense.tolist()) for pc in whole.pieces]
     assert np.array_equal(grown.reachable_counts, whole.reachable_counts)
+
+
+def test_state_programme_finds_the_least_cost_sequence():
+    """The per-pose choice of (roll, branch) state is the sequence of least joint motion plus posture cost, checked
+    against every sequence of a small random problem (poses with no valid state passed over)."""
+    import itertools
+
+    from ocmg.reach.states import features, path_states, posture, POSTURE_WEIGHT_S2
+
+    rng = np.random.default_rng(3)
+    lim = np.array([[-170.0, 170.0], [-90.0, 150.0], [-200.0, 75.0], [-400.0, 400.0], [-120.0, 120.0],
+                    [-400.0, 400.0]])
+    wrap = (lim[:, 1] - lim[:, 0]) > 360.0
+    weights, home = np.array([1.0, 1.0, 1.2, 0.5, 0.5, 0.4]), np.zeros(6)
+    for trial in range(20):
+        m, S = 5, 4
+        cands = rng.uniform(-150.0, 150.0, (2, m, S, 6))
+        valid = rng.random((2, m, S)) < 0.6
+        valid[1, 2] = False                                    # a pose the second presentation cannot reach
+        states, cost = path_states(cands, valid, weights, wrap, lim, home)
+        def seq_cost(q):                                       # (n, 6) joints along the path
+            f = np.zeros((len(q), 6 + wrap.sum()))
+            for k in range(len(q)):
+                features(q[k], weights, wrap, f[k])
+            return np.sum(np.diff(f, axis=0) ** 2) + POSTURE_WEIGHT_S2 * sum(posture(r, lim, home) for r in q)
+
+        for p in range(2):
+            poses = [i for i in range(m) if valid[p, i].any()]
+            best = min(seq_cost(cands[p, poses, list(seq)])
+                       for seq in itertools.product(*[np.flatnonzero(valid[p, i]) for i in poses]))
+            assert cost[p] == pytest.approx(best, rel=1e-9)
+            assert valid[p, poses, states[p, poses]].all()
+            assert seq_cost(cands[p, poses, states[p, poses]]) == pytest.approx(best, rel=1e-9)

@@ -5,7 +5,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from ocmg.robot.model import ABB_IRB52_7_145, BUILTIN_ROBOTS, KUKA_KR16_2
-from ocmg.robot.opw import forward, inverse, inverse_about_axis
+from ocmg.robot.ik import candidates
+from ocmg.robot.opw import forward, inverse
 
 ROBOTS = list(BUILTIN_ROBOTS.values())
 
@@ -99,16 +100,20 @@ def test_roll_sampling_keeps_position_and_spray_axis():
     tool[:3, :3] = Rotation.from_euler("x", 30, degrees=True).as_matrix()
     tcp = tcp @ tool
     rolls = np.radians(np.arange(0, 360, 30))
-    sols = inverse_about_axis(robot, tcp, tool, rolls)
-    assert sols.shape == (20, 12, 8, 6)
-    ok = ~np.isnan(sols).any(-1)
+    sols, ok, _ = candidates(robot, tool, tcp, rolls, wrist_singularity_deg=0.0)
+    assert sols.shape == (20, 12 * 8, 6)
+    sols, ok = sols.reshape(20, 12, 8, 6), ok.reshape(20, 12, 8)
     assert ok.any()
-    got = forward(robot, np.nan_to_num(sols.reshape(-1, 6))).reshape(20, 12, 8, 4, 4) @ tool
+    got = forward(robot, np.radians(np.nan_to_num(sols.reshape(-1, 6)))).reshape(20, 12, 8, 4, 4) @ tool
+    # float32 degrees: about 1e-5 deg per joint
     np.testing.assert_allclose(got[..., :3, 3][ok], np.broadcast_to(tcp[:, None, None, :3, 3], ok.shape + (3,))[ok],
-                               atol=1e-8)
+                               atol=0.05)
     np.testing.assert_allclose(got[..., :3, 2][ok], np.broadcast_to(tcp[:, None, None, :3, 2], ok.shape + (3,))[ok],
-                               atol=1e-10)
+                               atol=1e-5)
+    # every solution the search keeps lies within the joint limits
+    lim = robot.limits_deg
+    assert ((sols[ok] >= lim[:, 0] - 1e-3) & (sols[ok] <= lim[:, 1] + 1e-3)).all()
     # and the roll really differs: the tool x axes of roll 0 and roll 90 deg are perpendicular
     both = ok[:, 0, 0] & ok[:, 3, 0]
     dots = np.einsum("ni,ni->n", got[both, 0, 0, :3, 0], got[both, 3, 0, :3, 0])
-    np.testing.assert_allclose(dots, 0.0, atol=1e-9)
+    np.testing.assert_allclose(dots, 0.0, atol=1e-5)

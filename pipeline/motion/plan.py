@@ -161,88 +161,86 @@ def _clear_part(clear: Clearance, joints_deg: np.ndarray, presentation: int, tra
 
 def _sample(cell: CellConfig, rch: Reach, moves: list[_Move], clear: Clearance, problems: list,
             left_out: tuple = ()) -> Trajectory:
-    """Time every move, sample it (at most sample_dt_s apart, and exactly where the gun switches), and join the
-    samples into a Trajectory."""
-    dt = cell.motion.sample_dt_s
-    chunks = []
+    """Time every move, sample it (at most sample_dt_s apart, and exactly where the gun switches), check the robot
+    body at every sample (a move whose cubic spline swings into the part between the postures the checks passed is
+    timed again through the monotone spline, where toppra can time it), and join the samples into a Trajectory."""
+    chunks = [_timed(cell, mv) for mv in moves]
+    hits = clear.link_hits(np.concatenate([c["q"] for c in chunks]), np.concatenate([c["pres"] for c in chunks]),
+                           np.concatenate([c["track"] for c in chunks]))
+    hits = np.split(hits, np.cumsum([len(c["q"]) for c in chunks])[:-1])
+    for i, mv in enumerate(moves):
+        if mv.kind != "wait" and chunks[i]["duration"] > 0.0 and hits[i].any():
+            try:
+                chunks[i] = _timed(cell, mv, monotone=True)
+            except RuntimeError:   # toppra finds no timing on it: keep the cubic one (the final check reports)
+                continue
+            hits[i] = clear.link_hits(chunks[i]["q"], mv.presentation, chunks[i]["track"])
+    keep = []
     t0 = 0.0
     pending_change = True                        # the first sample states the presentation
-    for mv in moves:
-        if mv.kind == "wait":
-            fn, duration, u_at = hold(cell, mv.joints_deg[0], float(mv.track_mm[0])), mv.wait_s, None
-            pending_change = True
-        else:
-            fn, duration, u_at = _timed(cell, clear, mv)
-        if duration <= 0.0 and chunks:
+    for mv, c, h in zip(moves, chunks, hits):
+        pending_change |= mv.kind == "wait"
+        if c["duration"] <= 0.0 and keep:
             continue                             # nothing moves; a pending presentation flag goes to the next sample
-        n = max(1, int(np.ceil(duration / dt)))
-        ts = np.linspace(0.0, duration, n + 1) if duration > 0 else np.zeros(1)
-        spray = np.zeros(len(ts), bool)
-        if mv.paint is not None and duration > 0:
-            # times where the TCP arc length passes the piece's first and last sample: sampled exactly
-            fine = np.linspace(0.0, duration, 4 * n + 1)
-            u_fine = np.maximum.accumulate(fn(fine)[4])
-            on, off = np.interp([u_at[mv.paint[0]], u_at[mv.paint[1]]], u_fine, fine)
-            # a switch time only splits a step (steps stay <= dt); one within 1 ms of a sample moves onto it
-            for switch in (on, off):
-                near = int(np.argmin(np.abs(ts - switch)))
-                if abs(ts[near] - switch) < 1e-3:
-                    if 0 < near < len(ts) - 1:
-                        ts[near] = switch
-                else:
-                    ts = np.sort(np.r_[ts, switch])
-            on, off = ts[int(np.argmin(np.abs(ts - on)))], ts[int(np.argmin(np.abs(ts - off)))]
-            spray = (ts >= on - 1e-9) & (ts <= off + 1e-9)
-        q, track, xyz, speed, _ = fn(ts)
-        chunks.append(dict(t=t0 + ts, q=q, track=track, xyz=xyz, speed=speed, spray=spray,
-                           path=np.where(spray, mv.path_id, -1), pres=mv.presentation,
-                           change=np.zeros(len(ts), bool), flag=pending_change))
-        pending_change = False
-        t0 += duration
-    keep = []
-    for i, c in enumerate(chunks):
         sel = np.ones(len(c["t"]), bool)
-        if i > 0:
-            sel[0] = False                        # the shared end point of two moves is kept once
-        if c["flag"]:
-            c["change"][np.argmax(sel)] = True
-        keep.append(dict(c, sel=sel))
+        sel[0] = not keep                        # the shared end point of two moves is kept once
+        change = np.zeros(len(c["t"]), bool)
+        change[np.argmax(sel)] = pending_change
+        keep.append(dict(c, t=t0 + c["t"], change=change, hits=h, sel=sel))
+        pending_change = False
+        t0 += c["duration"]
     cat = {k: np.concatenate([c[k][c["sel"]] for c in keep])
-           for k in ("t", "q", "track", "xyz", "speed", "change", "spray", "path")}
-    pres = np.concatenate([np.full(int(c["sel"].sum()), c["pres"]) for c in keep])
+           for k in ("t", "q", "track", "xyz", "speed", "change", "spray", "path", "pres", "hits")}
     tcp = cell.tcp_poses(cat["q"])                                      # robot base frame
-    to_part = clear.to_part(pres, cat["track"])
+    to_part = clear.to_part(cat["pres"], cat["track"])
     positions = np.einsum("nij,nj->ni", to_part[:, :3, :3], tcp[:, :3, 3]) + to_part[:, :3, 3]
     approach = np.einsum("nij,nj->ni", to_part[:, :3, :3], tcp[:, :3, 2])
-    _final_check(clear, cat["q"], cat["track"], pres, cat["spray"], cat["path"], rch, positions, problems)
+    _final_check(clear, cat["q"], cat["track"], cat["pres"], cat["spray"], cat["path"], cat["hits"], rch, positions,
+                 problems)
     return Trajectory(time_s=cat["t"], path_id=cat["path"].astype(int), positions_mm=positions, approach=approach,
-                      speed_mm_s=cat["speed"], spray=cat["spray"].astype(bool), presentation=pres.astype(int),
+                      speed_mm_s=cat["speed"], spray=cat["spray"].astype(bool), presentation=cat["pres"].astype(int),
                       presentation_change=cat["change"], joints_deg=cat["q"], tcp_pose_base=tcp,
                       problems=tuple(dict.fromkeys(problems)), track_mm=cat["track"], left_out=left_out)
 
 
-def _timed(cell: CellConfig, clear: Clearance, mv: _Move):
-    """time_move for one move; where the timed samples put the robot into the part (the cubic spline swings out
-    between postures the checks passed), timed again through the monotone spline where toppra can."""
-    optimal = mv.kind == "paint"
-    fn, duration, u_at = time_move(cell, mv.joints_deg, mv.track_mm, mv.speed_mm_s, optimal=optimal)
-    if clear.mesh is None or duration <= 0.0:
-        return fn, duration, u_at
-    q, track = fn(np.linspace(0.0, duration, max(2, int(np.ceil(duration / cell.motion.sample_dt_s)) + 1)))[:2]
-    if clear.link_hits(q, mv.presentation, track).any():
-        try:
-            return time_move(cell, mv.joints_deg, mv.track_mm, mv.speed_mm_s, optimal=optimal, monotone=True)
-        except RuntimeError:       # toppra finds no timing on it: keep the cubic one (the final check reports)
-            pass
-    return fn, duration, u_at
+def _timed(cell: CellConfig, mv: _Move, monotone: bool = False) -> dict:
+    """One move timed (time_move; a wait holds its posture) and sampled: times t (k,) from 0, at most sample_dt_s
+    apart and exactly where the gun switches on and off; joints q, track, TCP xyz (cell frame), speed, spray, path id
+    and presentation per sample, and the duration."""
+    if mv.kind == "wait":
+        fn, duration, u_at = hold(cell, mv.joints_deg[0], float(mv.track_mm[0])), mv.wait_s, None
+    else:
+        fn, duration, u_at = time_move(cell, mv.joints_deg, mv.track_mm, mv.speed_mm_s, optimal=mv.kind == "paint",
+                                       monotone=monotone)
+    n = max(1, int(np.ceil(duration / cell.motion.sample_dt_s)))
+    ts = np.linspace(0.0, duration, n + 1) if duration > 0 else np.zeros(1)
+    spray = np.zeros(len(ts), bool)
+    if mv.paint is not None and duration > 0:
+        # times where the TCP arc length passes the piece's first and last sample: sampled exactly
+        fine = np.linspace(0.0, duration, 4 * n + 1)
+        u_fine = np.maximum.accumulate(fn(fine)[4])
+        on, off = np.interp([u_at[mv.paint[0]], u_at[mv.paint[1]]], u_fine, fine)
+        # a switch time only splits a step (steps stay <= dt); one within 1 ms of a sample moves onto it
+        for switch in (on, off):
+            near = int(np.argmin(np.abs(ts - switch)))
+            if abs(ts[near] - switch) < 1e-3:
+                if 0 < near < len(ts) - 1:
+                    ts[near] = switch
+            else:
+                ts = np.sort(np.r_[ts, switch])
+        on, off = ts[int(np.argmin(np.abs(ts - on)))], ts[int(np.argmin(np.abs(ts - off)))]
+        spray = (ts >= on - 1e-9) & (ts <= off + 1e-9)
+    q, track, xyz, speed, _ = fn(ts)
+    return dict(t=ts, q=q, track=track, xyz=xyz, speed=speed, spray=spray, path=np.where(spray, mv.path_id, -1),
+                pres=np.full(len(ts), mv.presentation), duration=duration)
 
 
-def _final_check(clear: Clearance, q, track, pres, spray, path, rch: Reach, positions, problems: list) -> None:
-    """The robot body and the nozzle against the part on the samples actually produced; each hit is listed with the
-    path and pose index nearest it (painting) or the sample index (air, approach, retract), and the link."""
+def _final_check(clear: Clearance, q, track, pres, spray, path, hits, rch: Reach, positions, problems: list) -> None:
+    """The nozzle against the part on the samples actually produced, and the robot body's hits there (hits (n, 4)
+    per link); each body hit is listed with the path and pose index nearest it (painting) or the sample index (air,
+    approach, retract), and the link."""
     if clear.mesh is None:
         return
-    hits = clear.link_hits(q, pres, track)
     for p in np.unique(pres):
         for painting in (False, True):
             idx = np.flatnonzero((pres == p) & (spray == painting))

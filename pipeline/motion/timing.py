@@ -7,6 +7,7 @@ air moves with a vectorised profile under the same limits (_profile), each limit
 """
 from __future__ import annotations
 
+import functools
 import logging
 
 import numpy as np
@@ -44,24 +45,42 @@ def _subdivide(points: np.ndarray, parts: np.ndarray) -> np.ndarray:
     return out if len(out) >= 3 else np.linspace(points[0], points[-1], 3)
 
 
+class _SpeedBound(tcon.JointVelocityConstraintVarying):
+    """Velocity limits given as the bound they put on (ds/dt)^2 at each gridpoint of the solve, x_max (G,): the
+    same constraint as toppra's JointVelocityConstraintVarying, without a call per gridpoint."""
+
+    def __init__(self, x_max: np.ndarray, vel: np.ndarray):
+        super().__init__(lambda s: np.stack([-vel, vel], 1))
+        self._x_max = np.minimum(x_max, 1e16)
+
+    def compute_constraint_params(self, path, gridpoints):
+        assert len(gridpoints) == len(self._x_max)
+        return None, None, None, None, None, None, np.stack([np.zeros_like(self._x_max), self._x_max], 1)
+
+
+@functools.lru_cache(maxsize=16)
+def _acceleration_bound(acc: tuple) -> tcon.JointAccelerationConstraint:
+    """toppra's acceleration constraint for symmetric limits acc, made once (it formats its limits into a text)."""
+    acc = np.asarray(acc)
+    return tcon.JointAccelerationConstraint(np.stack([-acc, acc], 1))
+
+
 def _toppra(path, grid: np.ndarray, vel: np.ndarray, acc: np.ndarray, cap_m_s: float):
     """One toppra solve on the 10-channel path. Velocity limits per gridpoint: the joints' own, none on x, y, z,
     and on u the bound that makes |d xyz/dt| = |xyz'(s)| ds/dt <= cap exactly at each gridpoint
-    (u' ds/dt <= cap u' / |xyz'|). Returns the algorithm object and the trajectory (None if infeasible)."""
+    (u' ds/dt <= cap u' / |xyz'|). Returns toppra's problem data (gridpoints, sd_vec), None if infeasible."""
     rate = path(grid, 1)
     tcp_rate = np.linalg.norm(rate[:, 6:9], axis=1)
     vlim = np.tile(vel, (len(grid), 1))
     vlim[:, 9] = np.where(tcp_rate > 1e-9, cap_m_s * np.abs(rate[:, 9]) / np.maximum(tcp_rate, 1e-9), vel[9])
     vlim[:, 9] = np.maximum(vlim[:, 9], 1e-9)
-    table = np.stack([-vlim, vlim], axis=2)                                   # (G, 10, 2)
-
-    def vlim_at(si):
-        return table[min(int(np.searchsorted(grid, si)), len(grid) - 1)]
-
-    algo = talgo.TOPPRA([tcon.JointVelocityConstraintVarying(vlim_at),
-                         tcon.JointAccelerationConstraint(np.stack([-acc, acc], 1))],
-                        path, gridpoints=grid, solver_wrapper="seidel", parametrizer="ParametrizeConstAccel")
-    return algo, algo.compute_trajectory(0.0, 0.0)
+    with np.errstate(divide="ignore", over="ignore"):
+        x_max = np.where(np.abs(rate) > 0, (vlim / np.abs(rate)) ** 2, np.inf).min(1)
+    algo = talgo.TOPPRA([_SpeedBound(x_max, vel), _acceleration_bound(tuple(acc))],
+                        path, gridpoints=grid, solver_wrapper="seidel")
+    algo.compute_parameterization(0.0, 0.0)
+    data = algo.problem_data
+    return data if data.return_code == talgo.ParameterizationReturnCode.Ok else None
 
 
 def _overshoot(path, data, vel: np.ndarray, acc: np.ndarray, cap_m_s: float) -> np.ndarray:
@@ -81,21 +100,21 @@ def _overshoot(path, data, vel: np.ndarray, acc: np.ndarray, cap_m_s: float) -> 
     return (worst > 1.01).reshape(-1, len(frac)).any(1)
 
 
-class _MonotonePath(ta.interpolator.AbstractGeometricPath):
-    """A shape-preserving (PCHIP) spline through the samples, channels (m, k) over s (m,): between two samples a
-    channel stays between their values, so the timed postures do not swing out of the ones the reach and clearance
-    checks passed (a cubic spline overshoots where the steps are uneven, e.g. the wrist near its singularity)."""
+class _SplinePath(ta.interpolator.AbstractGeometricPath):
+    """The channels (m, k) over s (m,) as a spline toppra can time: cubic (not-a-knot, as toppra's own
+    SplineInterpolator), or shape-preserving (PCHIP: between two samples a channel stays between their values, so
+    the timed postures do not swing out of the ones the reach and clearance checks passed; a cubic spline overshoots
+    where the steps are uneven, e.g. the wrist near its singularity)."""
 
-    def __init__(self, s: np.ndarray, channels: np.ndarray):
-        from scipy.interpolate import PchipInterpolator
+    def __init__(self, s: np.ndarray, channels: np.ndarray, monotone: bool = False):
+        from scipy.interpolate import CubicSpline, PchipInterpolator
 
-        self._f = [PchipInterpolator(s, channels, axis=0)]
-        self._f += [self._f[0].derivative(1), self._f[0].derivative(2)]
+        self._f = PchipInterpolator(s, channels, axis=0) if monotone else CubicSpline(s, channels, axis=0)
         self._interval = np.array([s[0], s[-1]])
         self._dof = channels.shape[1]
 
     def __call__(self, path_positions, order: int = 0) -> np.ndarray:
-        return self._f[order](path_positions)
+        return self._f(path_positions, order)
 
     @property
     def dof(self) -> int:
@@ -130,8 +149,7 @@ class _TimingPath:
         u = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(xyz, axis=0), axis=1))]
         channels = [q, xyz, u[:, None]] + ([tr[:, None]] if self.with_track else [])
         self.s = s
-        spline = _MonotonePath if monotone else ta.SplineInterpolator
-        self.path = spline(s, np.concatenate(channels, axis=1))
+        self.path = _SplinePath(s, np.concatenate(channels, axis=1), monotone)
         big = 1e3
         self.vel = np.concatenate([np.radians(np.asarray(cell.robot.velocity_deg_s)), [big] * 4,
                                    [cell.track.velocity_mm_s / 1000.0] if self.with_track else []])
@@ -167,7 +185,7 @@ def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, sp
     gridpoints GRID_DENSITY per grid_mm, more where joints turn fast (at least one per GRID_JOINT_DEG), and more
     again where a limit is exceeded between gridpoints. Otherwise _profile on the same gridpoints (approach,
     retract, air moves: a little slower than optimal where acceleration binds, at a fraction of a toppra solve).
-    monotone: through a shape-preserving spline (_MonotonePath), for a move whose cubic spline swings the robot
+    monotone: through a shape-preserving spline (_SplinePath), for a move whose cubic spline swings the robot
     into the part between its samples; a little slower where the joints turn unevenly."""
     mv = _TimingPath(cell, joints_deg, track_mm, speed_mm_s, monotone)
     if mv.still:
@@ -176,15 +194,33 @@ def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, sp
         return _profile(mv)
     grid = mv.grid
     for attempt in range(REFINE_ROUNDS + 1):
-        algo, traj = _toppra(mv.path, grid, mv.vel, mv.acc, mv.cap)
-        if traj is None:
+        data = _toppra(mv.path, grid, mv.vel, mv.acc, mv.cap)
+        if data is None:
             raise RuntimeError(f"toppra found no feasible timing for a {mv.s[-1] * 1000:.0f} mm move")
-        over = _overshoot(mv.path, algo.problem_data, mv.vel, mv.acc, mv.cap)
+        over = _overshoot(mv.path, data, mv.vel, mv.acc, mv.cap)
         if not over.any() or attempt == REFINE_ROUNDS:
             break
         grid = _subdivide(grid, np.where(over, 4, 1))
-    duration = float(traj.duration)
-    return mv.sampler(lambda t: (traj(t), traj(t, 1)), duration), duration, mv.u_given
+    return _const_accel(mv, data.gridpoints, data.sd_vec)
+
+
+def _const_accel(mv: _TimingPath, grid: np.ndarray, sd: np.ndarray):
+    """The timed move of a speed profile: path speeds sd (G,) at the gridpoints (G,), constant path acceleration
+    between them (as toppra's ParametrizeConstAccel). Returns (sampler, duration, u_m) as time_move."""
+    sd = np.maximum(sd, 0.0)
+    x, step = sd ** 2, np.diff(grid)
+    sdd = (x[1:] - x[:-1]) / (2 * step)
+    t_grid = np.r_[0.0, np.cumsum(2 * step / np.maximum(sd[:-1] + sd[1:], 1e-12))]
+    duration = float(t_grid[-1])
+
+    def channels(t):
+        i = np.clip(np.searchsorted(t_grid, t, side="right") - 1, 0, len(step) - 1)
+        tau = t - t_grid[i]
+        s = np.clip(grid[i] + sd[i] * tau + 0.5 * sdd[i] * tau ** 2, grid[0], grid[-1])
+        rate = np.maximum(sd[i] + sdd[i] * tau, 0.0)
+        return mv.path(s), mv.path(s, 1) * rate[:, None]
+
+    return mv.sampler(channels, duration), duration, mv.u_given
 
 
 def _profile(mv: _TimingPath):
@@ -197,37 +233,23 @@ def _profile(mv: _TimingPath):
     d1, d2 = mv.path(g, 1), np.abs(mv.path(g, 2))
     tcp = np.linalg.norm(d1[:, 6:9], axis=1)
     d1 = np.abs(d1)
-    axes = np.r_[0:6, 10:d1.shape[1]]                                         # joints and the track
-    acc_axes = np.r_[0:9, 10:d1.shape[1]]                                     # all but u
+    axes = np.delete(np.arange(d1.shape[1]), [6, 7, 8, 9])                    # joints and the track
+    acc_axes = np.delete(np.arange(d1.shape[1]), 9)                           # all but u
     step = np.diff(g)
-    best = None
+    share = np.asarray(CURVATURE_SHARES)[:, None, None]                      # (C, 1, 1)
     with np.errstate(divide="ignore", invalid="ignore"):
         sd_vel = np.minimum((mv.vel[axes] / d1[:, axes]).min(1), mv.cap / tcp)
-        for share in CURVATURE_SHARES:
-            sd_curv = np.sqrt(share * mv.acc[acc_axes] / d2[:, acc_axes]).min(1)
-            x_max = (PROFILE_MARGIN * np.minimum(sd_vel, sd_curv)) ** 2        # (G,) bound on (ds/dt)^2
-            room = mv.acc[acc_axes] - d2[:, acc_axes] * x_max[:, None]       # >= (1 - share) of each limit
-            a_max = PROFILE_MARGIN * np.nan_to_num(room / d1[:, acc_axes], nan=np.inf).min(1)
-            x_max[[0, -1]] = 0.0
-            gain = 2 * np.minimum(a_max[:-1], a_max[1:]) * step               # most x can grow per interval
-            up = np.r_[0.0, np.cumsum(gain)]
-            fwd = up + np.minimum.accumulate(x_max - up)
-            down = np.r_[0.0, np.cumsum(gain[::-1])]
-            bwd = (down + np.minimum.accumulate(x_max[::-1] - down))[::-1]
-            x = np.maximum(np.minimum(fwd, bwd), 0.0)
-            sd = np.sqrt(x)
-            t_grid = np.r_[0.0, np.cumsum(2 * step / np.maximum(sd[:-1] + sd[1:], 1e-12))]
-            if best is None or t_grid[-1] < best[0][-1]:
-                best = t_grid, x, sd
-    t_grid, x, sd = best
-    sdd = (x[1:] - x[:-1]) / (2 * step)
-    duration = float(t_grid[-1])
-
-    def channels(t):
-        i = np.clip(np.searchsorted(t_grid, t, side="right") - 1, 0, len(step) - 1)
-        tau = t - t_grid[i]
-        s = np.clip(g[i] + sd[i] * tau + 0.5 * sdd[i] * tau ** 2, g[0], g[-1])
-        rate = np.maximum(sd[i] + sdd[i] * tau, 0.0)
-        return mv.path(s), mv.path(s, 1) * rate[:, None]
-
-    return mv.sampler(channels, duration), duration, mv.u_given
+        sd_curv = np.sqrt(share * mv.acc[acc_axes] / d2[:, acc_axes]).min(2)  # (C, G)
+        x_max = (PROFILE_MARGIN * np.minimum(sd_vel, sd_curv)) ** 2            # bound on (ds/dt)^2
+        room = mv.acc[acc_axes] - d2[:, acc_axes] * x_max[..., None]        # >= (1 - share) of each limit
+        a_max = PROFILE_MARGIN * np.nan_to_num(room / d1[:, acc_axes], nan=np.inf).min(2)
+        x_max[:, [0, -1]] = 0.0
+        gain = 2 * np.minimum(a_max[:, :-1], a_max[:, 1:]) * step             # most x can grow per interval
+        zero = np.zeros((len(share), 1))
+        up = np.concatenate([zero, np.cumsum(gain, axis=1)], axis=1)
+        fwd = up + np.minimum.accumulate(x_max - up, axis=1)
+        down = np.concatenate([zero, np.cumsum(gain[:, ::-1], axis=1)], axis=1)
+        bwd = (down + np.minimum.accumulate(x_max[:, ::-1] - down, axis=1))[:, ::-1]
+        sd = np.sqrt(np.maximum(np.minimum(fwd, bwd), 0.0))
+        duration = (2 * step / np.maximum(sd[:, :-1] + sd[:, 1:], 1e-12)).sum(1)
+    return _const_accel(mv, g, sd[int(np.argmin(duration))])

@@ -1,6 +1,7 @@
 """The motion between poses sampled densely, and the TCP frames along a path."""
 from __future__ import annotations
 
+import numba
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -41,18 +42,21 @@ def reference_frames(paths: Paths) -> np.ndarray:
     """
     z = np.asarray(paths.approach, float)
     z = z / np.linalg.norm(z, axis=1, keepdims=True)
-    x = np.empty_like(z)
-    starts = np.r_[True, np.diff(paths.path_ids) != 0]
-    prev = None
-    for i in range(len(z)):
-        guess = None if starts[i] else prev
-        if guess is not None:
-            guess = guess - (guess @ z[i]) * z[i]
-            if np.linalg.norm(guess) < 1e-6:
-                guess = None
-        if guess is None:
-            up = np.array([0.0, 0.0, 1.0]) if abs(z[i, 2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-            guess = up - (up @ z[i]) * z[i]
-        prev = guess / np.linalg.norm(guess)
-        x[i] = prev
+    x = _carry(np.ascontiguousarray(z), np.r_[True, np.diff(paths.path_ids) != 0])
     return np.stack([x, np.cross(z, x), z], axis=2)
+
+
+@numba.njit(cache=True, nogil=True)
+def _carry(z, starts):
+    """(P, 3) x axes: the previous one made perpendicular to z, or at a path start (or where that vanishes) "up"
+    (+z, or +x when z is near vertical) made perpendicular to z."""
+    x = np.empty_like(z)
+    for i in range(len(z)):
+        g = x[i - 1].copy() if i > 0 and not starts[i] else np.zeros(3)
+        g -= (g @ z[i]) * z[i]
+        if np.sqrt(g @ g) < 1e-6:
+            g[:] = 0.0
+            g[0 if abs(z[i, 2]) >= 0.9 else 2] = 1.0
+            g -= (g @ z[i]) * z[i]
+        x[i] = g / np.sqrt(g @ g)
+    return x

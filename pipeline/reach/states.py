@@ -3,6 +3,9 @@ along the path (squared joint steps in seconds at full joint speed) plus a small
 under every presentation at once."""
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 from ..robot.cell import CellConfig
@@ -21,82 +24,92 @@ def wrapping_joints(cell: CellConfig) -> np.ndarray:
     return (lim[:, 1] - lim[:, 0]) > 360.0
 
 
-def features(joints: np.ndarray, weights: np.ndarray, wrap: np.ndarray) -> np.ndarray:
-    """(..., 6) deg -> (..., F) with squared feature distance ~ sum_j (w_j dq_j)^2; wrapping joints embedded as
-    (cos, sin) so +-360 representations coincide."""
-    q = np.radians(np.nan_to_num(joints.astype(np.float64)))
-    plain = q[..., ~wrap] * weights[~wrap]
-    w = weights[wrap]
-    return np.concatenate([plain, np.cos(q[..., wrap]) * w, np.sin(q[..., wrap]) * w], axis=-1)
+@numba.njit(cache=True, nogil=True)
+def features(q, weights, wrap, out):
+    """Joints q (6,) deg -> out (F,): squared feature distances ~ sum_j (w_j dq_j)^2 (joint steps in seconds at full
+    speed); wrapping joints embedded as (cos, sin), so +-360 representations coincide."""
+    k = 0
+    for j in range(6):
+        r = math.radians(q[j])
+        if wrap[j]:
+            out[k], out[k + 1] = math.cos(r) * weights[j], math.sin(r) * weights[j]
+            k += 2
+        else:
+            out[k] = r * weights[j]
+            k += 1
 
 
-def posture(joints: np.ndarray, limits: np.ndarray, home_deg: np.ndarray) -> np.ndarray:
-    """(..., 6) deg -> (...,) posture cost: the mean squared distance from the home posture in half-ranges (all
+@numba.njit(cache=True, nogil=True)
+def posture(q, limits, home):
+    """Joints q (6,) deg -> posture cost: the mean squared distance from the home posture in half-ranges (all
     joints but J5, whose home value says nothing about a good spray posture), plus LIMIT_WEIGHT per joint closer
     than LIMIT_MARGIN_DEG to a limit (quadratic from 0 at the margin to 1 at the limit), which leaves the approach,
     retract and retiming room to move."""
-    half = (limits[:, 1] - limits[:, 0]) / 2
-    d = np.nan_to_num((joints - home_deg) / half) ** 2
-    room = np.nan_to_num(np.minimum(joints - limits[:, 0], limits[:, 1] - joints), nan=LIMIT_MARGIN_DEG)
-    near = np.clip(1.0 - room / LIMIT_MARGIN_DEG, 0.0, 1.0) ** 2
-    return d[..., [0, 1, 2, 3, 5]].mean(-1) + LIMIT_WEIGHT * near.sum(-1)
+    away = near = 0.0
+    for j in range(6):
+        if j != 4:
+            away += ((q[j] - home[j]) / ((limits[j, 1] - limits[j, 0]) / 2)) ** 2
+        room = min(q[j] - limits[j, 0], limits[j, 1] - q[j])
+        near += min(max(1.0 - room / LIMIT_MARGIN_DEG, 0.0), 1.0) ** 2
+    return away / 5 + LIMIT_WEIGHT * near
 
 
-def path_states(cands: np.ndarray, valid: np.ndarray, weights: np.ndarray, wrap: np.ndarray, limits: np.ndarray,
-                home: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Least-cost (roll, branch) state sequence of one path under every presentation at once.
+@numba.njit(cache=True, nogil=True)
+def path_states(cands, valid, weights, wrap, limits, home):
+    """Least-cost (roll, branch) state sequence of one path under every presentation at once: per pose the state
+    minimising the squared feature steps between consecutive poses plus POSTURE_WEIGHT_S2 x posture.
 
-    cands (Pp, m, S, 6) deg, valid (Pp, m, S). Poses with no valid state are passed over (their state repeats the
-    previous one). Returns states (Pp, m) into S and the total cost (Pp,), inf where no pose is valid.
-    Only presentations and states valid somewhere on the path take part, which shrinks the (Pp, S, S) step arrays.
+    cands (Pp, m, S, 6) deg, valid (Pp, m, S); wrap (6,) bool (wrapping_joints). Poses with no valid state are
+    passed over (they take the state of the next pose that has one). Returns states (Pp, m) into S and the total
+    cost (Pp,), inf where no pose is valid. The programme steps from the valid states of one pose to those of the
+    next (about one state in six is valid).
     """
-    live = valid.any((1, 2))
-    if 0 < live.sum() < len(live):
-        states = np.zeros(valid.shape[:2], int)
-        cost = np.full(len(live), np.inf)
-        states[live], cost[live] = path_states(cands[live], valid[live], weights, wrap, limits, home)
-        return states, cost
-    n_pres, m = valid.shape[:2]
-    active = np.flatnonzero(valid.any((0, 1)))
-    states = np.zeros((n_pres, m), int)
-    if len(active) == 0:
-        return states, np.full(n_pres, np.inf)
-    c, v = cands[:, :, active], valid[:, :, active]
-    A = len(active)
-    any_valid = v.any(-1)                                                      # (Pp, m)
-    back = np.zeros((m, n_pres, A), np.int32)
-    identity = np.broadcast_to(np.arange(A), (n_pres, A))
-    cost = np.full((n_pres, A), np.inf, np.float32)
-    last_t = np.zeros((n_pres, 2 * wrap.sum() + (~wrap).sum(), A), np.float32)   # 2 x features, transposed
-    last_norm = np.zeros((n_pres, A), np.float32)
-    have_prev = np.zeros(n_pres, bool)
-    block = 256
-    for b0 in range(0, m, block):
-        b1 = min(m, b0 + block)
-        feats = features(c[:, b0:b1], weights, wrap).astype(np.float32)      # (Pp, B, A, F)
-        twice_t = 2 * np.swapaxes(feats, 2, 3)                                # (Pp, B, F, A)
-        norms = (feats ** 2).sum(-1)
-        unary = POSTURE_WEIGHT_S2 * posture(c[:, b0:b1], limits, home)
-        unary = np.where(v[:, b0:b1], unary, np.inf).astype(np.float32)
-        for i in range(b0, b1):
-            f = feats[:, i - b0]
-            # total[p, state, previous] = cost + |last|^2 + |f|^2 - 2 f.last (|f|^2 added after the min)
-            total = (cost + last_norm)[:, None, :] - f @ last_t
-            arg = total.argmin(2)
-            new = total.min(2) + norms[:, i - b0]
-            new = np.where(have_prev[:, None], np.maximum(new, 0.0), 0.0) + unary[:, i - b0]
-            any_v = any_valid[:, i]
-            cost = np.where(any_v[:, None], new, cost)
-            back[i] = np.where(any_v[:, None] & have_prev[:, None], arg, identity)
-            last_t = np.where(any_v[:, None, None], twice_t[:, i - b0], last_t)
-            last_norm = np.where(any_v[:, None], norms[:, i - b0], last_norm)
-            have_prev |= any_v
-    s = cost.argmin(1)
-    rows = np.arange(n_pres)
-    for i in range(m - 1, -1, -1):
-        states[:, i] = active[s]
-        s = back[i, rows, s]
-    return states, np.where(any_valid.any(1), cost.min(1), np.inf).astype(float)
+    n_pres, m, n_states = valid.shape
+    n_feat = 6 + int(wrap.sum())
+    states = np.zeros((n_pres, m), np.int64)
+    total = np.full(n_pres, np.inf)
+    back = np.empty((m, n_states), np.int64)
+    now_f, prev_f = np.empty((n_states, n_feat)), np.empty((n_states, n_feat))
+    q = np.empty(6)
+    for p in range(n_pres):
+        cost = np.full(n_states, np.inf)
+        new = np.empty(n_states)
+        prev = np.empty(n_states, np.int64)     # the states valid at the last pose that had one
+        n_prev = 0
+        for i in range(m):
+            now = np.flatnonzero(valid[p, i])
+            for s in range(n_states):
+                back[i, s] = s
+            if len(now) == 0:
+                continue
+            new[:] = np.inf
+            for a in now:
+                q[:] = cands[p, i, a]
+                features(q, weights, wrap, now_f[a])
+                best, arg = 0.0, a
+                if n_prev:
+                    best = np.inf
+                    for k in range(n_prev):
+                        b = prev[k]
+                        d = cost[b]
+                        for f in range(n_feat):
+                            e = now_f[a, f] - prev_f[b, f]
+                            d += e * e
+                        if d < best:
+                            best, arg = d, b
+                new[a] = best + POSTURE_WEIGHT_S2 * posture(q, limits, home)
+                back[i, a] = arg
+            cost[:] = new
+            prev[:len(now)] = now
+            n_prev = len(now)
+            now_f, prev_f = prev_f, now_f
+        s = int(np.argmin(cost))
+        if n_prev:
+            total[p] = cost[s]
+        for i in range(m - 1, -1, -1):
+            states[p, i] = s
+            s = back[i, s]
+    return states, total
 
 
 def windows(marked: np.ndarray, m: int, margin: int):

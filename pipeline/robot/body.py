@@ -46,12 +46,17 @@ def capsule_hits(mesh, segments: np.ndarray, radii_mm: np.ndarray = RADII_MM) ->
     out = np.zeros(n * L, bool)
     if mesh is None or not use.any():
         return out.reshape(n, L)
-    a, d, length = a[use], d[use] / length[use, None], length[use]
+    # A capsule whose bounding box misses the part's cannot touch it.
+    r = np.tile(radii_mm, n)[:, None]
+    lo, hi = np.minimum(a, b) - r, np.maximum(a, b) + r
+    use &= (lo <= mesh.bounds[1]).all(1) & (hi >= mesh.bounds[0]).all(1)
+    if not use.any():
+        return out.reshape(n, L)
+    a, d, length, r = a[use], d[use] / length[use, None], length[use], r[use]
     helper = np.where(np.abs(d[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
     u = np.cross(d, helper)
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     v = np.cross(d, u)
-    r = np.tile(radii_mm, n)[use][:, None]
     offsets = np.stack([np.zeros_like(u), r * u, -r * u, r * v, -r * v], axis=1)       # (m, 5, 3)
     org = (a[:, None] + offsets).reshape(-1, 3)
     dirs = np.repeat(d, 5, axis=0)

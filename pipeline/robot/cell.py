@@ -14,19 +14,20 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..simulate import GunConfig
 from .model import RobotModel, load_robot, read_toml
 from .opw import forward
 
-EULER = "xyz"  # rotation_deg = [rx, ry, rz]: about the fixed base x, then y, then z (extrinsic)
-
 
 def pose_matrix(position_mm, rotation_deg) -> np.ndarray:
-    """(4, 4) rigid transform from a position (mm) and extrinsic x-y-z rotation angles (deg)."""
+    """(4, 4) rigid transform from a position (mm) and rotation angles [rx, ry, rz] (deg): about the fixed x, then
+    y, then z axis (extrinsic x-y-z, scipy's "xyz")."""
+    (cx, cy, cz), (sx, sy, sz) = np.cos(np.radians(rotation_deg)), np.sin(np.radians(rotation_deg))
     T = np.eye(4)
-    T[:3, :3] = Rotation.from_euler(EULER, rotation_deg, degrees=True).as_matrix()
+    T[:3, :3] = (np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])         # Rz Ry Rx
+                 @ np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
+                 @ np.array([[1.0, 0.0, 0.0], [0.0, cx, -sx], [0.0, sx, cx]]))
     T[:3, 3] = position_mm
     return T
 

@@ -6,12 +6,14 @@ roll, that fits the limits" (`candidates`, the search) and "the solution of thes
 """
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 from .model import RobotModel
-from .opw import inverse, inverse_about_axis, rot_z
+from .opw import inverse, rot_z, solve_pose
 
-_CHUNK = 60_000  # IK poses (pose x roll) per call, bounds memory to ~25 MB of solutions
 # Reason codes of `candidates`.
 REACHABLE, OUT_OF_REACH, WRIST_SINGULAR = 0, 1, 8   # 2 + j: joint j limit
 
@@ -26,27 +28,14 @@ def reason_text(code: int, wrist_singularity_deg: float) -> str:
     return ""
 
 
-def fit_limits(joints_deg: np.ndarray, limits_deg: np.ndarray) -> np.ndarray:
-    """Angles in [-180, 180] (..., 6) -> the same angle, or it +- 360, that lies within [min, max] (the one
-    nearest 0); NaN where none does."""
-    lo, hi = limits_deg[:, 0], limits_deg[:, 1]
-    out = np.where((joints_deg >= lo) & (joints_deg <= hi), joints_deg, np.nan)
-    for j in np.flatnonzero((lo < -180.0) | (hi > 180.0)):                  # only these can use +-360
-        q, o = joints_deg[..., j], out[..., j]                              # o is a view into out
-        for turns in (360.0, -360.0):
-            cand = q + turns
-            fits = np.isnan(o) & (cand >= lo[j]) & (cand <= hi[j])
-            o[fits] = cand[fits]
-    return out
-
-
 def candidates(robot: RobotModel, flange_to_tcp: np.ndarray, tcp_base: np.ndarray, rolls_rad: np.ndarray,
                wrist_singularity_deg: float):
-    """Every IK solution within limits over poses x rolls x branches, searched in float32.
+    """Every IK solution within limits over poses x rolls x branches.
 
     tcp_base: (n, 4, 4) TCP poses in the robot base frame. Returns joints (n, S, 6) float32 deg (NaN where
     invalid), valid (n, S) and reason codes (n,) (REACHABLE, OUT_OF_REACH, 2 + j joint limit, WRIST_SINGULAR);
-    S = K rolls * 8 branches, state s = roll s // 8, branch s % 8.
+    S = K rolls * 8 branches, state s = roll s // 8, branch s % 8. Joints whose range exceeds +-180 deg take the
+    angle +- 360 that fits the limits (the one nearest 0).
     """
     n, K = len(tcp_base), len(rolls_rad)
     lim = robot.limits_deg
@@ -58,20 +47,52 @@ def candidates(robot: RobotModel, flange_to_tcp: np.ndarray, tcp_base: np.ndarra
     p = tcp_base[:, :3, 3]
     shoulder_gap = np.hypot(np.hypot(p[:, 0], p[:, 1]) - robot.a1, p[:, 2] - robot.c1)
     maybe = np.flatnonzero(shoulder_gap - to_wrist <= robot.reach_mm + abs(robot.b) + 1.0)
-    step = max(1, _CHUNK // K)
-    for a0 in range(0, len(maybe), step):
-        sel = maybe[a0:a0 + step]
-        raw = np.degrees(inverse_about_axis(robot, tcp_base[sel], flange_to_tcp, rolls_rad, np.float32))
-        raw = raw.reshape(len(sel), K * 8, 6)
-        exists = ~np.isnan(raw).any(-1)
-        fitted = fit_limits(raw, lim)
-        in_lim = exists & ~np.isnan(fitted).any(-1)
-        valid = in_lim & (np.abs(fitted[..., 4]) >= wrist_singularity_deg)
-        joints[sel] = np.where(valid[..., None], fitted, np.nan)
-        violated = (exists[..., None] & np.isnan(fitted)).sum(1)             # (m, 6) counts per joint
-        r = np.where(~exists.any(1), OUT_OF_REACH, np.where(~in_lim.any(1), 2 + violated.argmax(1), WRIST_SINGULAR))
-        reason[sel] = np.where(valid.any(1), REACHABLE, r)
+    spin = np.zeros((K, 4, 4))
+    spin[:, :3, :3] = rot_z(np.asarray(rolls_rad, float))
+    spin[:, 3, 3] = 1.0
+    to_flange = spin @ np.linalg.inv(flange_to_tcp)                          # TCP turned by the roll -> flange
+    _search(np.ascontiguousarray(tcp_base, np.float64), to_flange, robot.opw_params, np.ascontiguousarray(lim, float),
+            (lim[:, 0] < -180.0) | (lim[:, 1] > 180.0), float(wrist_singularity_deg), maybe, joints, reason)
     return joints, ~np.isnan(joints[..., 0]), reason
+
+
+@numba.njit(cache=True, nogil=True)
+def _search(tcp, to_flange, prm, lim, can_turn, singular_deg, todo, joints, reason):
+    """candidates' loop over the poses `todo`: solve, fit the limits, drop wrist singularities, give the reason."""
+    sols = np.empty((8, 6))
+    q = np.empty(6)
+    flange = np.empty((4, 4))
+    for i in todo:
+        exists = in_limits = False
+        violated = np.zeros(6, np.int64)
+        for k in range(len(to_flange)):
+            for a in range(3):
+                for b in range(4):
+                    flange[a, b] = (tcp[i, a, 0] * to_flange[k, 0, b] + tcp[i, a, 1] * to_flange[k, 1, b]
+                                    + tcp[i, a, 2] * to_flange[k, 2, b] + tcp[i, a, 3] * to_flange[k, 3, b])
+            solve_pose(flange, prm, sols)
+            for r in range(8):
+                if np.isnan(sols[r, 0]):
+                    continue
+                exists = fits = True
+                for j in range(6):
+                    d = math.degrees(sols[r, j])
+                    for turn in (0.0, 360.0, -360.0):
+                        if lim[j, 0] <= d + turn <= lim[j, 1] and (turn == 0.0 or can_turn[j]):
+                            q[j] = d + turn
+                            break
+                    else:
+                        violated[j] += 1
+                        fits = False
+                if not fits:
+                    continue
+                in_limits = True
+                if abs(q[4]) >= singular_deg:
+                    joints[i, 8 * k + r] = q
+                    reason[i] = REACHABLE
+        if reason[i] != REACHABLE:
+            reason[i] = (OUT_OF_REACH if not exists else 2 + np.argmax(violated) if not in_limits
+                         else WRIST_SINGULAR)
 
 
 def nearest(robot: RobotModel, flange_to_tcp: np.ndarray, tcp_base: np.ndarray, near_deg: np.ndarray,

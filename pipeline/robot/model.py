@@ -9,6 +9,7 @@ where q_i is the controller's joint angle. In the internal zero pose the arm poi
 """
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from dataclasses import asdict, dataclass
@@ -69,6 +70,13 @@ class RobotModel:
     def limits_deg(self) -> np.ndarray:
         """(6, 2) [min, max] per joint."""
         return np.stack([self.min_deg, self.max_deg], axis=1).astype(float)
+
+    @functools.cached_property
+    def opw_params(self) -> np.ndarray:
+        """(19,) the parameters for the compiled solvers of robot.opw: a1, a2, b, c1, c2, c3, c4, the six offsets
+        (rad) and the six sign corrections."""
+        return np.array([self.a1, self.a2, self.b, self.c1, self.c2, self.c3, self.c4, *self.offsets_rad,
+                         *self.sign_corrections], float)
 
     @property
     def reach_mm(self) -> float:

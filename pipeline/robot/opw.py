@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from .model import RobotModel
@@ -19,118 +20,121 @@ from .model import RobotModel
 _ACOS_SLACK = 1e-10  # poses at full stretch round to |cos| = 1 + tiny; still reachable
 
 
-def _rotation(a: np.ndarray, axis: int) -> np.ndarray:
-    """(...) angles in rad -> (..., 3, 3) rotations about coordinate axis 1 (y) or 2 (z)."""
-    a = np.asarray(a, float)
-    c, s = np.cos(a), np.sin(a)
-    i, j = (2, 0) if axis == 1 else (0, 1)            # the plane turned: z -> x about y, x -> y about z
-    out = np.zeros(a.shape + (3, 3))
-    out[..., axis, axis] = 1.0
-    out[..., i, i] = out[..., j, j] = c
-    out[..., j, i] = s
-    out[..., i, j] = -s
-    return out
-
-
 def rot_z(a: np.ndarray) -> np.ndarray:
     """(...) angles in rad -> (..., 3, 3) rotations about z."""
-    return _rotation(a, 2)
-
-
-def _rot_y(a: np.ndarray) -> np.ndarray:
-    return _rotation(a, 1)
+    a = np.asarray(a, float)
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(a.shape + (3, 3))
+    out[..., 0, 0] = out[..., 1, 1] = c
+    out[..., 1, 0], out[..., 0, 1] = s, -s
+    out[..., 2, 2] = 1.0
+    return out
 
 
 def forward(robot: RobotModel, joints_rad: np.ndarray) -> np.ndarray:
     """(n, 6) controller joint angles -> (n, 4, 4) flange poses in the robot base frame (mm)."""
-    q = np.atleast_2d(np.asarray(joints_rad, float))
-    th = q * np.asarray(robot.sign_corrections, float) - np.asarray(robot.offsets_rad)
-    k = np.hypot(robot.a2, robot.c3)
-    psi3 = np.arctan2(robot.a2, robot.c3)
-    reach_x = robot.c2 * np.sin(th[:, 1]) + k * np.sin(th[:, 1] + th[:, 2] + psi3) + robot.a1
-    reach_z = robot.c2 * np.cos(th[:, 1]) + k * np.cos(th[:, 1] + th[:, 2] + psi3)
-    c1, s1 = np.cos(th[:, 0]), np.sin(th[:, 0])
-    centre = np.stack([reach_x * c1 - robot.b * s1, reach_x * s1 + robot.b * c1, reach_z + robot.c1], axis=1)
-    rot = (rot_z(th[:, 0]) @ _rot_y(th[:, 1] + th[:, 2])) @ (rot_z(th[:, 3]) @ _rot_y(th[:, 4]) @ rot_z(th[:, 5]))
+    q = np.ascontiguousarray(np.atleast_2d(np.asarray(joints_rad, np.float64)))
+    return _forward(q, robot.opw_params)
+
+
+@numba.njit(cache=True, nogil=True)
+def _forward(q, prm):
+    a1, a2, b, c1, c2, c3, c4 = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6]
+    k = math.hypot(a2, c3)
+    psi3 = math.atan2(a2, c3)
     out = np.zeros((len(q), 4, 4))
-    out[:, :3, :3] = rot
-    out[:, :3, 3] = centre + robot.c4 * rot[:, :, 2]
-    out[:, 3, 3] = 1.0
+    th = np.empty(6)
+    R, turn, tmp = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    for n in range(len(q)):
+        for j in range(6):
+            th[j] = q[n, j] * prm[13 + j] - prm[7 + j]
+        reach_x = c2 * math.sin(th[1]) + k * math.sin(th[1] + th[2] + psi3) + a1
+        reach_z = c2 * math.cos(th[1]) + k * math.cos(th[1] + th[2] + psi3)
+        co1, si1 = math.cos(th[0]), math.sin(th[0])
+        # R = Rz(th1) Ry(th2 + th3) Rz(th4) Ry(th5) Rz(th6)
+        _turn(th[0], 2, R)
+        for axis, angle in ((1, th[1] + th[2]), (2, th[3]), (1, th[4]), (2, th[5])):
+            _turn(angle, axis, turn)
+            tmp[:] = R
+            for r in range(3):
+                for c in range(3):
+                    R[r, c] = tmp[r, 0] * turn[0, c] + tmp[r, 1] * turn[1, c] + tmp[r, 2] * turn[2, c]
+        out[n, :3, :3] = R
+        out[n, 0, 3] = reach_x * co1 - b * si1 + c4 * R[0, 2]
+        out[n, 1, 3] = reach_x * si1 + b * co1 + c4 * R[1, 2]
+        out[n, 2, 3] = reach_z + c1 + c4 * R[2, 2]
+        out[n, 3, 3] = 1.0
     return out
 
 
-def _safe_arccos(x: np.ndarray) -> np.ndarray:
-    x = np.where(np.abs(x) <= 1 + _ACOS_SLACK, np.clip(x, -1.0, 1.0), np.nan)
-    return np.arccos(x)
+@numba.njit(cache=True, inline="always")
+def _turn(a, axis, out):
+    """out (3, 3) = the rotation by a about y (axis 1) or z (axis 2)."""
+    c, s = math.cos(a), math.sin(a)
+    out[:] = 0.0
+    if axis == 2:
+        out[0, 0], out[0, 1], out[1, 0], out[1, 1], out[2, 2] = c, -s, s, c, 1.0
+    else:
+        out[0, 0], out[0, 2], out[2, 0], out[2, 2], out[1, 1] = c, s, -s, c, 1.0
+
+
+@numba.njit(cache=True, nogil=True)
+def solve_pose(T, prm, out):
+    """The 8 OPW solutions of one flange pose T (4, 4) into out (8, 6), rad in [-pi, pi], NaN rows where a branch
+    cannot reach; prm: RobotModel.opw_params."""
+    a1, a2, b, c1, c2, c3, c4 = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6]
+    k = math.hypot(a2, c3)
+    psi3 = math.atan2(a2, c3)
+    wc0, wc1, wc2 = T[0, 3] - c4 * T[0, 2], T[1, 3] - c4 * T[1, 2], T[2, 3] - c4 * T[2, 2]   # wrist centre
+    out[:] = np.nan
+    planar2 = wc0 * wc0 + wc1 * wc1 - b * b
+    if planar2 < 0.0:                                             # inside the b-cylinder
+        return
+    planar = math.sqrt(planar2)
+    for base in range(2):
+        x1 = planar if base == 0 else -planar
+        th1 = math.atan2(wc1, wc0) - math.atan2(b, x1)
+        dx, dz = x1 - a1, wc2 - c1
+        cos_phi = (dx * dx + dz * dz - c2 * c2 - k * k) / (2.0 * c2 * k)
+        if abs(cos_phi) > 1.0 + _ACOS_SLACK:
+            continue
+        phi0 = math.acos(min(1.0, max(-1.0, cos_phi)))
+        co1, si1 = math.cos(th1), math.sin(th1)
+        for elbow in range(2):
+            phi = phi0 if elbow == 0 else -phi0
+            th2 = math.atan2(dx, dz) - math.atan2(k * math.sin(phi), c2 + k * math.cos(phi))
+            # wrist rotation M = (Rz(th1) Ry(th2 + th3))^T R = Rz(th4) Ry(th5) Rz(th6): columns 2 (w) and 0 (m)
+            sigma = th2 + phi - psi3
+            cs, ss = math.cos(sigma), math.sin(sigma)
+            vx, wy = co1 * T[0, 2] + si1 * T[1, 2], -si1 * T[0, 2] + co1 * T[1, 2]
+            wx, wz = cs * vx - ss * T[2, 2], ss * vx + cs * T[2, 2]
+            vx, my = co1 * T[0, 0] + si1 * T[1, 0], -si1 * T[0, 0] + co1 * T[1, 0]
+            mx, mz = cs * vx - ss * T[2, 0], ss * vx + cs * T[2, 0]
+            h = math.sqrt(wx * wx + wy * wy)
+            cos4, sin4 = (1.0, 0.0) if h < 1e-12 else (wx / h, wy / h)
+            th5 = math.atan2(h, wz)
+            # th6 from the residual rotation (Rz(th4) Ry(th5))^T M, so th4 and th6 stay consistent near the
+            # singularity
+            th6 = math.atan2(-sin4 * mx + cos4 * my, math.cos(th5) * (cos4 * mx + sin4 * my) - math.sin(th5) * mz)
+            th4 = math.atan2(sin4, cos4)
+            for wrist in range(2):                                # wrist flip: th4 + pi, -th5, th6 + pi
+                row = 4 * base + 2 * elbow + wrist
+                flip = math.pi * wrist
+                th = (th1, th2, phi - psi3, th4 + flip, -th5 if wrist else th5, th6 + flip)
+                for j in range(6):
+                    q = (th[j] + prm[7 + j]) * prm[13 + j]
+                    out[row, j] = q - 2.0 * math.pi * np.rint(q / (2.0 * math.pi))
+
+
+@numba.njit(cache=True, nogil=True)
+def _inverse(T, prm):
+    out = np.empty((len(T), 8, 6))
+    for i in range(len(T)):
+        solve_pose(T[i], prm, out[i])
+    return out
 
 
 def inverse(robot: RobotModel, flange_poses: np.ndarray) -> np.ndarray:
-    """(n, 4, 4) flange poses in the base frame (mm) -> (n, 8, 6) joint angles (rad), NaN where unreachable.
-
-    float32 input is solved in float32 (about 3x faster; ~1e-5 rad, for searching), anything else in float64."""
-    T = np.asarray(flange_poses)
-    dtype = np.float32 if T.dtype == np.float32 else np.float64
-    T = T.astype(dtype, copy=False).reshape(-1, 4, 4)
-    n = len(T)
-    rx, rz = T[:, :3, 0], T[:, :3, 2]
-    wc = T[:, :3, 3] - robot.c4 * rz                                          # (n, 3) wrist centre
-    k = math.hypot(robot.a2, robot.c3)
-    psi3 = math.atan2(robot.a2, robot.c3)
-    th = np.empty((n, 2, 2, 2, 6), dtype)                                     # base, elbow, wrist, joint
-    with np.errstate(invalid="ignore"):
-        planar = np.sqrt(wc[:, 0] ** 2 + wc[:, 1] ** 2 - robot.b ** 2)      # NaN inside the b-cylinder
-        x1 = np.stack([planar, -planar], axis=1)                              # (n, 2) front, back
-        th1 = np.arctan2(wc[:, 1], wc[:, 0])[:, None] - np.arctan2(robot.b, x1)
-        dx, dz = x1 - robot.a1, (wc[:, 2] - robot.c1)[:, None]
-        cos_phi = (dx ** 2 + dz ** 2 - robot.c2 ** 2 - k ** 2) / (2 * robot.c2 * k)
-        phi = _safe_arccos(cos_phi)[:, :, None] * np.array([1.0, -1.0], dtype)  # (n, 2, 2) elbow branches
-        th2 = np.arctan2(dx, dz)[:, :, None] - np.arctan2(k * np.sin(phi), robot.c2 + k * np.cos(phi))
-    th1 = np.broadcast_to(th1[:, :, None], (n, 2, 2))
-    # Wrist rotation M = (Rz(th1) Ry(th2 + th3))^T R = Rz(th4) Ry(th5) Rz(th6); only columns 0 and 2 are needed.
-    c1, s1 = np.cos(th1), np.sin(th1)
-    sigma = th2 + phi - psi3
-    cs, ss = np.cos(sigma), np.sin(sigma)
-
-    def to_arm(col):
-        vx = c1 * col[:, 0, None, None] + s1 * col[:, 1, None, None]
-        vy = -s1 * col[:, 0, None, None] + c1 * col[:, 1, None, None]
-        vz = col[:, 2, None, None]
-        return cs * vx - ss * vz, vy, ss * vx + cs * vz
-
-    wx, wy, wz = to_arm(rz)
-    mx, my, mz = to_arm(rx)
-    h = np.sqrt(wx * wx + wy * wy)
-    singular = h < 1e-12
-    c4 = np.where(singular, 1.0, wx / np.where(singular, 1.0, h))
-    s4 = np.where(singular, 0.0, wy / np.where(singular, 1.0, h))
-    th5 = np.arctan2(h, wz)
-    c5, s5 = np.cos(th5), np.sin(th5)
-    # th6 from the residual rotation (Rz(th4) Ry(th5))^T M, so th4 and th6 stay consistent near the singularity.
-    th6 = np.arctan2(-s4 * mx + c4 * my, c5 * (c4 * mx + s4 * my) - s5 * mz)
-    th4 = np.arctan2(s4, c4)
-    th[..., 0] = th1[..., None]
-    th[..., 1] = th2[..., None]
-    th[..., 2] = (phi - psi3)[..., None]
-    th[..., 0, 3], th[..., 1, 3] = th4, th4 + np.pi                           # wrist flip: th4 + pi, -th5, th6 + pi
-    th[..., 0, 4], th[..., 1, 4] = th5, -th5
-    th[..., 0, 5], th[..., 1, 5] = th6, th6 + np.pi
-    q = (th.reshape(n, 8, 6) + np.asarray(robot.offsets_rad, dtype)) * np.asarray(robot.sign_corrections, dtype)
-    q[np.isnan(q).any(-1)] = np.nan                                          # a branch is all or nothing
-    return q - 2 * np.pi * np.round(q / (2 * np.pi))
-
-
-def inverse_about_axis(robot: RobotModel, tcp_poses: np.ndarray, flange_to_tcp: np.ndarray,
-                       rolls_rad: np.ndarray, dtype=np.float64) -> np.ndarray:
-    """IK for a rotation-symmetric tool: every TCP pose is tried with each roll about its own z axis.
-
-    tcp_poses: (n, 4, 4) TCP in the base frame (z = spray direction); flange_to_tcp: (4, 4) tool transform;
-    rolls_rad: (K,); dtype: float32 for a fast search (see `inverse`). Returns (n, K, 8, 6) joint angles (rad),
-    NaN where unreachable.
-    """
-    tcp = np.asarray(tcp_poses, float).reshape(-1, 4, 4)
-    rolls = np.asarray(rolls_rad, float)
-    spin = np.zeros((len(rolls), 4, 4))
-    spin[:, :3, :3] = rot_z(rolls)
-    spin[:, 3, 3] = 1.0
-    flange = tcp[:, None] @ spin[None] @ np.linalg.inv(flange_to_tcp)
-    return inverse(robot, flange.reshape(-1, 4, 4).astype(dtype)).reshape(len(tcp), len(rolls), 8, 6)
+    """(n, 4, 4) flange poses in the base frame (mm) -> (n, 8, 6) joint angles (rad), NaN where unreachable."""
+    T = np.ascontiguousarray(np.asarray(flange_poses, np.float64).reshape(-1, 4, 4))
+    return _inverse(T, robot.opw_params)

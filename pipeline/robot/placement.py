@@ -118,11 +118,12 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
     dg = (g_hi - g_lo) / (DISTANCE_STEPS - 1) / 2
     grid = [(g, h, 0.0) for g in gaps for h in heights]
     (g, h, y), score, grid_share = best(grid)
-    if len(yaws) > 1:
+    if len(yaws) > 1 and score < 1.0:          # (nothing beats a placement that reaches every sample)
         (g2, h2, y2), s2, _ = best([(g, h, yaw) for yaw in yaws])
         if s2 > score:
             (g, h, y), score = (g2, h2, y2), s2
-    (g, h, y), score = refine(g, h, y, score)
+    if score < 1.0:
+        (g, h, y), score = refine(g, h, y, score)
     if mesh is None:
         return at(g, h, y), score
     # The robot body: where it costs the chosen placement reach, search again counting only clear postures, over
