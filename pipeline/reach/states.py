@@ -74,16 +74,20 @@ def path_states(cands, valid, weights, wrap, limits, home):
     for p in range(n_pres):
         cost = np.full(n_states, np.inf)
         new = np.empty(n_states)
+        now = np.empty(n_states, np.int64)      # the states valid at this pose
         prev = np.empty(n_states, np.int64)     # the states valid at the last pose that had one
         n_prev = 0
         for i in range(m):
-            now = np.flatnonzero(valid[p, i])
+            n_now = 0
             for s in range(n_states):
                 back[i, s] = s
-            if len(now) == 0:
+                if valid[p, i, s]:
+                    now[n_now] = s
+                    n_now += 1
+            if n_now == 0:
                 continue
             new[:] = np.inf
-            for a in now:
+            for a in now[:n_now]:
                 q[:] = cands[p, i, a]
                 features(q, weights, wrap, now_f[a])
                 best, arg = 0.0, a
@@ -100,8 +104,8 @@ def path_states(cands, valid, weights, wrap, limits, home):
                 new[a] = best + POSTURE_WEIGHT_S2 * posture(q, limits, home)
                 back[i, a] = arg
             cost[:] = new
-            prev[:len(now)] = now
-            n_prev = len(now)
+            prev[:n_now] = now[:n_now]
+            n_prev = n_now
             now_f, prev_f = prev_f, now_f
         s = int(np.argmin(cost))
         if n_prev:

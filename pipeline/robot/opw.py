@@ -44,38 +44,30 @@ def _forward(q, prm):
     psi3 = math.atan2(a2, c3)
     out = np.zeros((len(q), 4, 4))
     th = np.empty(6)
-    R, turn, tmp = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    arm, wrist = np.empty((3, 3)), np.empty((3, 3))
     for n in range(len(q)):
         for j in range(6):
             th[j] = q[n, j] * prm[13 + j] - prm[7 + j]
         reach_x = c2 * math.sin(th[1]) + k * math.sin(th[1] + th[2] + psi3) + a1
         reach_z = c2 * math.cos(th[1]) + k * math.cos(th[1] + th[2] + psi3)
         co1, si1 = math.cos(th[0]), math.sin(th[0])
-        # R = Rz(th1) Ry(th2 + th3) Rz(th4) Ry(th5) Rz(th6)
-        _turn(th[0], 2, R)
-        for axis, angle in ((1, th[1] + th[2]), (2, th[3]), (1, th[4]), (2, th[5])):
-            _turn(angle, axis, turn)
-            tmp[:] = R
-            for r in range(3):
-                for c in range(3):
-                    R[r, c] = tmp[r, 0] * turn[0, c] + tmp[r, 1] * turn[1, c] + tmp[r, 2] * turn[2, c]
-        out[n, :3, :3] = R
-        out[n, 0, 3] = reach_x * co1 - b * si1 + c4 * R[0, 2]
-        out[n, 1, 3] = reach_x * si1 + b * co1 + c4 * R[1, 2]
-        out[n, 2, 3] = reach_z + c1 + c4 * R[2, 2]
+        co23, si23 = math.cos(th[1] + th[2]), math.sin(th[1] + th[2])
+        arm[0, 0], arm[0, 1], arm[0, 2] = co1 * co23, -si1, co1 * si23               # Rz(th1) Ry(th2 + th3)
+        arm[1, 0], arm[1, 1], arm[1, 2] = si1 * co23, co1, si1 * si23
+        arm[2, 0], arm[2, 1], arm[2, 2] = -si23, 0.0, co23
+        ca, sa, cb, sb, cc, sc = (math.cos(th[3]), math.sin(th[3]), math.cos(th[4]), math.sin(th[4]),
+                                  math.cos(th[5]), math.sin(th[5]))
+        wrist[0, 0], wrist[0, 1], wrist[0, 2] = ca * cb * cc - sa * sc, -ca * cb * sc - sa * cc, ca * sb  # Rz Ry Rz
+        wrist[1, 0], wrist[1, 1], wrist[1, 2] = sa * cb * cc + ca * sc, -sa * cb * sc + ca * cc, sa * sb
+        wrist[2, 0], wrist[2, 1], wrist[2, 2] = -sb * cc, sb * sc, cb
+        for r in range(3):
+            for c in range(3):
+                out[n, r, c] = arm[r, 0] * wrist[0, c] + arm[r, 1] * wrist[1, c] + arm[r, 2] * wrist[2, c]
+        out[n, 0, 3] = reach_x * co1 - b * si1 + c4 * out[n, 0, 2]
+        out[n, 1, 3] = reach_x * si1 + b * co1 + c4 * out[n, 1, 2]
+        out[n, 2, 3] = reach_z + c1 + c4 * out[n, 2, 2]
         out[n, 3, 3] = 1.0
     return out
-
-
-@numba.njit(cache=True, inline="always")
-def _turn(a, axis, out):
-    """out (3, 3) = the rotation by a about y (axis 1) or z (axis 2)."""
-    c, s = math.cos(a), math.sin(a)
-    out[:] = 0.0
-    if axis == 2:
-        out[0, 0], out[0, 1], out[1, 0], out[1, 1], out[2, 2] = c, -s, s, c, 1.0
-    else:
-        out[0, 0], out[0, 2], out[2, 0], out[2, 2], out[1, 1] = c, s, -s, c, 1.0
 
 
 @numba.njit(cache=True, nogil=True)
