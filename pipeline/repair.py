@@ -9,7 +9,7 @@ The next round offers a patch still uncovered the next direction of each tilt; t
 own direction (grazing ones included). Rounds paint their runs as untimed poses (an estimate, logged); the plan plus
 the repair paths is then reached, retimed and simulated as one program at one placement (chosen with the first
 candidates), so the coverage reported is the program's and every exporter writes the repair paths like any other
-path. Patches left uncovered are reported with their area and why (no direction left that the robot reaches, or the
+path. Where the timed program falls short of the target, a second pass of rounds starts from the paint it lays. Patches left uncovered are reported with their area and why (no direction left that the robot reaches, or the
 round limit).
 
 Plain functions over the stage values; reach and retime only through their public entry points.
@@ -42,20 +42,24 @@ REPAIR_TILTS_DEG = (0.0, 25.0, 45.0, 65.0, 80.0)  # per-face directions of the l
 
 @dataclass(frozen=True)
 class RepairConfig:
-    """target: absolute coverage of the paintable exterior at which repair stops. rounds: at most this many.
+    """target: absolute coverage of the paintable exterior at which repair stops. rounds: at most this many per pass.
     max_paths: at most this many repair paths per round, for the largest patches first. min_visible: a direction is
-    tried for a patch when the nozzle sees at least this fraction of the patch's area from it."""
+    tried for a patch when the nozzle sees at least this fraction of the patch's area from it. passes: through the
+    cell, at most this many times the rounds run and the program is reached, timed and simulated; a pass after the
+    first starts from the paint the timed program lays, where that falls short of the target (the rounds paint
+    untimed poses of what a coarse reach finds: an estimate)."""
 
     target: float = 0.97
     rounds: int = 5
     max_paths: int = 40
     min_visible: float = 0.5
+    passes: int = 2
 
     def __post_init__(self):
         if not 0 < self.target <= 1:
             raise ValueError(f"RepairConfig.target must be in (0, 1], got {self.target}")
-        if self.rounds < 1 or self.max_paths < 1:
-            raise ValueError("RepairConfig.rounds and max_paths must be >= 1")
+        if self.rounds < 1 or self.max_paths < 1 or self.passes < 1:
+            raise ValueError("RepairConfig.rounds, max_paths and passes must be >= 1")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -174,21 +178,34 @@ def _choose(surface: PaintSurface, faces: np.ndarray, candidates: list[list], re
     return best[1], best[2]
 
 
+@dataclass
+class Tries:
+    """Per face (F,), what repair has tried for the patch holding it: rounds of directions (tries), its per-face
+    last resort (resorted), and whether no direction is left (exhausted). Kept across passes."""
+
+    tries: np.ndarray
+    resorted: np.ndarray
+    exhausted: np.ndarray
+
+    @classmethod
+    def none(cls, n_faces: int) -> "Tries":
+        return cls(np.zeros(n_faces, int), np.zeros(n_faces, bool), np.zeros(n_faces, bool))
+
+
 def repair_rounds(surface: PaintSurface, coverage: Coverage, sim: SimConfig, gun: GunConfig,
                   config: RepairConfig = RepairConfig(), raster: RasterConfig = RasterConfig(),
-                  screen: Screen | None = None):
+                  screen: Screen | None = None, tried: Tries | None = None):
     """The repair loop, painting candidates as untimed poses: all of them (no robot), or what `screen` (the robot)
     reaches of them.
 
     Each round a patch has a few candidate rasters (one per tilt, round_directions); with a screen the one painting
     most of the patch is kept (without, the least tilted), largest patch first, and only when it raises the coverage
-    (more paint also raises a relative target: on a small part a patch's overspray can lower it). Returns (added:
-    [Paths kept per round], coverage after the rounds, rounds log, exhausted (F,) bool: faces whose patch had no
-    direction left)."""
+    (more paint also raises a relative target: on a small part a patch's overspray can lower it). tried: what
+    earlier rounds tried (updated in place). Returns (added: [Paths kept per round], coverage after the rounds,
+    rounds log, Tries)."""
     fz = floor_z(surface, sim.floor)
-    tries = np.zeros(surface.n_faces, int)  # rounds already tried for the patch holding each face
-    resorted = np.zeros(surface.n_faces, bool)  # the patch had its per-face last resort
-    exhausted = np.zeros(surface.n_faces, bool)
+    tried = tried if tried is not None else Tries.none(surface.n_faces)
+    tries, resorted, exhausted = tried.tries, tried.resorted, tried.exhausted
     thickness = coverage.thickness_um.copy()
     current = coverage
     added: list[Paths] = []
@@ -235,7 +252,7 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, sim: SimConfig, gun
         if kept.n_paths:
             thickness, current = thickness + laid, after
             added.append(kept)
-    return added, current, rounds, exhausted
+    return added, current, rounds, tried
 
 
 class ThroughCell:
@@ -251,12 +268,12 @@ class ThroughCell:
     (extend_reach)."""
 
     def __init__(self, mesh: trimesh.Trimesh, cell: CellConfig, bounds: np.ndarray, rdp: RdpConfig, plan: Paths,
-                 reached: Reach, coarse: float = 4.0, keep_share: float = 0.8):
+                 reached: Reach, coarse: float = 4.0, keep_share: float = 0.8, may_place: bool = True):
         self.mesh, self.cell, self.bounds, self.rdp, self.coarse, self.keep_share = mesh, cell, bounds, rdp, coarse, \
             keep_share
         self.plan, self.reached = plan, reached
         self.placement, self.placement_share, self.placed_anew = reached.placement, reached.placement_share, False
-        self._first = cell.placement == "auto"  # the first screen may place the part anew
+        self._first = may_place and cell.placement == "auto"  # the first screen may place the part anew
         self._plan_share = float(reached.dense_reachable.mean()) if len(reached.dense_reachable) else 0.0
 
     def _masks(self, flat: list, with_plan: bool = False):
@@ -322,9 +339,9 @@ def repair_poses(surface: PaintSurface, paths: Paths, sim: SimConfig, gun: GunCo
                  config: RepairConfig = RepairConfig(), raster: RasterConfig = RasterConfig()) -> tuple[Paths, dict]:
     """Repair of untimed poses alone (no robot, as `ocmg simulate` paints them): (paths plus repair paths, log)."""
     before = simulate_paths(surface, paths, sim)
-    added, after, rounds, exhausted = repair_rounds(surface, before, sim, gun, config, raster)
+    added, after, rounds, tried = repair_rounds(surface, before, sim, gun, config, raster)
     # untimed poses add up exactly: the rounds' coverage is the combined plan's
-    return concat_paths(paths, *added), _log(surface, before, after, added, rounds, exhausted, config)
+    return concat_paths(paths, *added), _log(surface, before, after, added, rounds, tried.exhausted, config)
 
 
 def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: Reach, trajectory: Trajectory,
@@ -334,32 +351,46 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
     """Repair rounds on top of a plan that was reached, timed and simulated: its (simplified) paths, their reach,
     trajectory, problems and coverage on `surface` (simulated with sim and `gun`), for the cell with the part's
     bounds (2, 3). Repair paths are simplified with rdp like any plan. The plan plus the repair paths is reached,
-    retimed and simulated once more as one program; without repair paths, or where that program paints less than
-    the plan (the log's discarded_coverage), the plan comes back as it was."""
+    retimed and simulated once more as one program; where that still falls short of the target, the next pass's
+    rounds start from its paint (up to config.passes). A program that paints less than the one before it (the log's
+    discarded_coverage) is dropped; without repair paths the plan comes back as it was."""
     robot = ThroughCell(mesh, cell, bounds, rdp, paths, reached)
-    start = time.perf_counter()
-    added, estimate, rounds, exhausted = repair_rounds(surface, coverage, sim, gun, config, raster, robot.screen)
-    added = [simplify(a, rdp) for a in added]
-    seconds = {"rounds": round(time.perf_counter() - start, 2)}
-    final, discarded = coverage, None
-    if added:
+    before, tried, all_added, all_rounds, discarded = coverage, Tries.none(surface.n_faces), [], [], None
+    seconds = {"rounds": 0.0, "final_program": 0.0}
+    for n in range(config.passes):
+        start = time.perf_counter()
+        added, estimate, rounds, tried = repair_rounds(surface, coverage, sim, gun, config, raster, robot.screen,
+                                                       tried)
+        added = [simplify(a, rdp) for a in added]
+        all_rounds += [dict(r, round=len(all_rounds) + i + 1, **({"pass": n + 1} if n else {}))
+                       for i, r in enumerate(rounds)]
+        seconds["rounds"] += time.perf_counter() - start
+        if not added:
+            break
+        start = time.perf_counter()
         longer = concat_paths(paths, *added)
         got = robot.reach_program(concat_paths(*added))
         timed = retime(longer, got, cell, mesh)
         painted = simulate_trajectory(surface, timed.positions_mm, timed.approach, timed.time_s, timed.spray, sim,
                                       groups=timed.presentation)
-        seconds["final_program"] = round(time.perf_counter() - start - seconds["rounds"], 2)
-        if painted.absolute_coverage > coverage.absolute_coverage:
-            paths, reached, trajectory, final = longer, got, timed, painted
-            problems = tuple(timed.problems) + tuple(verify(timed, cell))
-        else:  # the program with its repair paths paints less (placed anew, or runs the robot cannot keep)
-            discarded, added = round(painted.absolute_coverage, 4), []
-    log = _log(surface, coverage, final, added, rounds, exhausted, config)
+        seconds["final_program"] += time.perf_counter() - start
+        if painted.absolute_coverage <= coverage.absolute_coverage:
+            # the program with these repair paths paints less (placed anew, or runs the robot cannot keep)
+            discarded = round(painted.absolute_coverage, 4)
+            break
+        paths, reached, trajectory, coverage = longer, got, timed, painted
+        problems = tuple(timed.problems) + tuple(verify(timed, cell))
+        all_added += added
+        if coverage.absolute_coverage >= config.target:
+            break
+        robot = ThroughCell(mesh, cell, bounds, rdp, paths, reached, may_place=False)  # on from the real paint
+    log = _log(surface, before, coverage, all_added, all_rounds, tried.exhausted, config)
     if discarded is not None:
-        log["discarded_coverage"] = discarded  # the repaired program's, lower than the plan's: plan kept
-    log["coverage_estimated"] = round(estimate.absolute_coverage, 4)  # by the rounds, before the final program
-    log["seconds"] = seconds
-    return Repaired(paths, reached, trajectory, tuple(problems), final, log)
+        log["discarded_coverage"] = discarded  # a repaired program's, lower than the one before it: that one kept
+    if all_rounds:
+        log["coverage_estimated"] = round(estimate.absolute_coverage, 4)  # by the last rounds, before their program
+    log["seconds"] = {k: round(v, 2) for k, v in seconds.items()}
+    return Repaired(paths, reached, trajectory, tuple(problems), coverage, log)
 
 
 def _log(surface, before: Coverage, after: Coverage, added: list[Paths], rounds: list, exhausted: np.ndarray,

@@ -112,3 +112,28 @@ def test_repair_paints_a_patch_from_the_direction_the_robot_reaches():
     square = {tuple(np.round(c[0][0][1][0], 6)) for c in offered}  # first (least tilted) candidate's direction
     sprayed = {tuple(np.round(a, 6)) for p in added for a in p.approach}
     assert sprayed and not sprayed & square
+
+
+def test_a_second_pass_offers_nothing_the_first_already_tried():
+    """Through the cell repair may run its rounds twice (from the timed program's paint); what a first pass tried
+    for a patch, and found the robot cannot reach, is not offered again."""
+    from ocmg.repair import repair_rounds
+
+    surface = PaintSurface(a_box(), SIM)
+    paths, _ = plan_raster(surface, SIM.gun, True, SIM.pose_spacing_mm)
+    before = simulate_paths(surface, _without_longest_path(paths), SIM)
+    offered = []
+
+    def out_of_reach(offers):
+        # every candidate by its first pose and spray direction
+        offered.append({(tuple(np.round(c[0][0][0], 3)), tuple(np.round(c[0][1][0], 6)))
+                        for candidates in offers for c in candidates})
+        return [[[np.zeros(len(p), bool) for p, _ in c] for c in candidates] for candidates in offers]
+
+    config = RepairConfig(target=0.97, rounds=2)
+    added, after, _, tried = repair_rounds(surface, before, SIM, SIM.gun, config, screen=out_of_reach)
+    first = set().union(*offered)
+    offered.clear()
+    added2, _, _, _ = repair_rounds(surface, after, SIM, SIM.gun, config, screen=out_of_reach, tried=tried)
+    assert not added and not added2 and first
+    assert offered and not set().union(*offered) & first

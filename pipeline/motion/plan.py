@@ -212,7 +212,8 @@ def _timed(cell: CellConfig, mv: _Move, monotone: bool = False) -> dict:
     else:
         fn, duration, u_at = time_move(cell, mv.joints_deg, mv.track_mm, mv.speed_mm_s, optimal=mv.kind == "paint",
                                        monotone=monotone)
-    n = max(1, int(np.ceil(duration / cell.motion.sample_dt_s)))
+    dt = cell.motion.sample_dt_s
+    n = max(1, int(np.ceil(duration / dt)))
     ts = np.linspace(0.0, duration, n + 1) if duration > 0 else np.zeros(1)
     spray = np.zeros(len(ts), bool)
     if mv.paint is not None and duration > 0:
@@ -220,14 +221,17 @@ def _timed(cell: CellConfig, mv: _Move, monotone: bool = False) -> dict:
         fine = np.linspace(0.0, duration, 4 * n + 1)
         u_fine = np.maximum.accumulate(fn(fine)[4])
         on, off = np.interp([u_at[mv.paint[0]], u_at[mv.paint[1]]], u_fine, fine)
-        # a switch time only splits a step (steps stay <= dt); one within 1 ms of a sample moves onto it
+        # a switch time splits a step (steps stay <= dt); a sample within 1 ms of it moves onto it where the steps
+        # either side stay <= dt
         for switch in (on, off):
             near = int(np.argmin(np.abs(ts - switch)))
-            if abs(ts[near] - switch) < 1e-3:
-                if 0 < near < len(ts) - 1:
-                    ts[near] = switch
-            else:
+            if abs(ts[near] - switch) >= 1e-3:
                 ts = np.sort(np.r_[ts, switch])
+            elif 0 < near < len(ts) - 1:
+                if switch - ts[near - 1] <= dt and ts[near + 1] - switch <= dt:
+                    ts[near] = switch
+                else:
+                    ts = np.sort(np.r_[ts, switch])
         on, off = ts[int(np.argmin(np.abs(ts - on)))], ts[int(np.argmin(np.abs(ts - off)))]
         spray = (ts >= on - 1e-9) & (ts <= off + 1e-9)
     q, track, xyz, speed, _ = fn(ts)
