@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..reach import MAX_STEP_DEG, densify
+from ..reach import MAX_STEP_DEG
 from ..robot.body import LINKS, body_hits
 from ..robot.cell import CellConfig
 from ..robot.ik import nearest
@@ -28,12 +28,12 @@ def _translate_z(T: np.ndarray, d_mm: float) -> np.ndarray:
 
 
 def line(cell: CellConfig, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray) -> np.ndarray:
-    """Joints (m, 6) of a Cartesian TCP line T0 -> T1 (robot base frame) from posture q0; as far as the robot gets
-    continuously within its limits (>= 1 sample)."""
-    pos, rot, _, _ = densify(np.stack([T0[:3, 3], T1[:3, 3]]), np.stack([T0[:3, :3], T1[:3, :3]]), np.zeros(2),
-                             cell.motion.grid_mm)
-    poses = np.repeat(np.eye(4)[None], len(pos), axis=0)
-    poses[:, :3, :3], poses[:, :3, 3] = rot, pos
+    """Joints (m, 6) of a Cartesian TCP line T0 -> T1 (robot base frame; the orientation of T0 kept) from posture
+    q0, sampled every grid_mm at most; as far as the robot gets continuously within its limits (>= 1 sample)."""
+    step = T1[:3, 3] - T0[:3, 3]
+    n = max(1, int(np.ceil(np.linalg.norm(step) / cell.motion.grid_mm - 1e-9)))
+    poses = np.repeat(T0[None], n + 1, axis=0)
+    poses[:, :3, 3] += np.linspace(0.0, 1.0, n + 1)[:, None] * step
     q, gap = nearest(cell.robot, cell.flange_to_tcp(), poses, q0)
     q[0] = q0
     steps = np.r_[0.0, np.abs(np.diff(q, axis=0)).max(1)]

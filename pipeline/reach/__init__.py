@@ -19,9 +19,9 @@ TCP frame: z = spray direction (the Paths approach vector, nozzle -> surface); x
 with the least rotation from an initial "up" guess, then turned by the chosen roll.
 """
 from .result import Piece, Reach
-from .samples import densify, reference_frames
+from .samples import reference_frames
 from .pieces import MAX_STEP_DEG
 from .solve import reach
 from .extend import extend_reach
 
-__all__ = ["MAX_STEP_DEG", "Piece", "Reach", "densify", "extend_reach", "reach", "reference_frames"]
+__all__ = ["MAX_STEP_DEG", "Piece", "Reach", "extend_reach", "reach", "reference_frames"]
