@@ -15,7 +15,7 @@ from .result import Piece, Reach
 from .samples import densify, reference_frames
 from .states import path_states, windows, wrapping_joints
 
-COLLISION = 9          # reason code: the robot body hits the part (robot.ik codes are 0..8)
+COLLISION = 9          # reason code: the robot body hits the part (robot.opw codes are 0..8)
 BELOW = 10             # reason code: the gun would be below the part's lowest point, inside its support
 COLLISION_ROUNDS = 12  # body check -> drop hitting states -> rerun the programme, at most this often
 RESOLVE_MARGIN = 30    # the rerun covers this many samples either side of the samples whose states were dropped

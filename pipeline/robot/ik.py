@@ -6,16 +6,11 @@ roll, that fits the limits" (`candidates`, the search) and "the solution of thes
 """
 from __future__ import annotations
 
-import math
-
-import numba
 import numpy as np
 
 from .model import RobotModel
-from .opw import inverse, rot_z, solve_pose
+from .opw import OUT_OF_REACH, WRIST_SINGULAR, inverse, rot_z, solve_within_limits
 
-# Reason codes of `candidates`.
-REACHABLE, OUT_OF_REACH, WRIST_SINGULAR = 0, 1, 8   # 2 + j: joint j limit
 
 
 def reason_text(code: int, wrist_singularity_deg: float) -> str:
@@ -33,9 +28,9 @@ def candidates(robot: RobotModel, flange_to_tcp: np.ndarray, tcp_base: np.ndarra
     """Every IK solution within limits over poses x rolls x branches.
 
     tcp_base: (n, 4, 4) TCP poses in the robot base frame. Returns joints (n, S, 6) float32 deg (NaN where
-    invalid), valid (n, S) and reason codes (n,) (REACHABLE, OUT_OF_REACH, 2 + j joint limit, WRIST_SINGULAR);
-    S = K rolls * 8 branches, state s = roll s // 8, branch s % 8. Joints whose range exceeds +-180 deg take the
-    angle +- 360 that fits the limits (the one nearest 0).
+    invalid), valid (n, S) and reason codes (n,) (robot.opw: REACHABLE, OUT_OF_REACH, 2 + j joint limit,
+    WRIST_SINGULAR); S = K rolls * 8 branches, state s = roll s // 8, branch s % 8. Joints whose range exceeds
+    +-180 deg take the angle +- 360 that fits the limits (the one nearest 0).
     """
     n, K = len(tcp_base), len(rolls_rad)
     lim = robot.limits_deg
@@ -51,48 +46,10 @@ def candidates(robot: RobotModel, flange_to_tcp: np.ndarray, tcp_base: np.ndarra
     spin[:, :3, :3] = rot_z(np.asarray(rolls_rad, float))
     spin[:, 3, 3] = 1.0
     to_flange = spin @ np.linalg.inv(flange_to_tcp)                          # TCP turned by the roll -> flange
-    _search(np.ascontiguousarray(tcp_base, np.float64), to_flange, robot.opw_params, np.ascontiguousarray(lim, float),
-            (lim[:, 0] < -180.0) | (lim[:, 1] > 180.0), float(wrist_singularity_deg), maybe, joints, reason)
+    solve_within_limits(np.ascontiguousarray(tcp_base, np.float64), to_flange, robot.opw_params,
+                        np.ascontiguousarray(lim, float), (lim[:, 0] < -180.0) | (lim[:, 1] > 180.0),
+                        float(wrist_singularity_deg), maybe, joints, reason)
     return joints, ~np.isnan(joints[..., 0]), reason
-
-
-@numba.njit(cache=True, nogil=True)
-def _search(tcp, to_flange, prm, lim, can_turn, singular_deg, todo, joints, reason):
-    """candidates' loop over the poses `todo`: solve, fit the limits, drop wrist singularities, give the reason."""
-    sols = np.empty((8, 6))
-    q = np.empty(6)
-    flange = np.empty((4, 4))
-    for i in todo:
-        exists = in_limits = False
-        violated = np.zeros(6, np.int64)
-        for k in range(len(to_flange)):
-            for a in range(3):
-                for b in range(4):
-                    flange[a, b] = (tcp[i, a, 0] * to_flange[k, 0, b] + tcp[i, a, 1] * to_flange[k, 1, b]
-                                    + tcp[i, a, 2] * to_flange[k, 2, b] + tcp[i, a, 3] * to_flange[k, 3, b])
-            solve_pose(flange, prm, sols)
-            for r in range(8):
-                if np.isnan(sols[r, 0]):
-                    continue
-                exists = fits = True
-                for j in range(6):
-                    d = math.degrees(sols[r, j])
-                    for turn in (0.0, 360.0, -360.0):
-                        if lim[j, 0] <= d + turn <= lim[j, 1] and (turn == 0.0 or can_turn[j]):
-                            q[j] = d + turn
-                            break
-                    else:
-                        violated[j] += 1
-                        fits = False
-                if not fits:
-                    continue
-                in_limits = True
-                if abs(q[4]) >= singular_deg:
-                    joints[i, 8 * k + r] = q
-                    reason[i] = REACHABLE
-        if reason[i] != REACHABLE:
-            reason[i] = (OUT_OF_REACH if not exists else 2 + np.argmax(violated) if not in_limits
-                         else WRIST_SINGULAR)
 
 
 def nearest(robot: RobotModel, flange_to_tcp: np.ndarray, tcp_base: np.ndarray, near_deg: np.ndarray,

@@ -1,4 +1,4 @@
-"""Analytic forward and inverse kinematics of OPW robots (ortho-parallel base, spherical wrist), vectorised in numpy.
+"""Analytic forward and inverse kinematics of OPW robots (ortho-parallel base, spherical wrist), compiled with numba.
 
 Re-implemented from the OPW closed form (Brandstoetter, Angerer and Hofbaur; robot-cell reference section 3):
 wrist centre = flange position - c4 * flange z axis; two base angles, two elbow solutions from the triangle
@@ -6,7 +6,9 @@ wrist centre = flange position - c4 * flange z axis; two base angles, two elbow 
 
 Solution order along the branch axis (size 8): index = 4 * base_back + 2 * elbow_down + wrist_flip, each 0 or 1.
 All angles in radians, lengths in mm; joint angles come back wrapped to [-pi, pi] (callers add +-2 pi where the
-joint limits allow it) and NaN where a branch cannot reach the pose. No joint limits are applied here.
+joint limits allow it) and NaN where a branch cannot reach the pose. Joint limits are applied only by
+solve_within_limits, the search of robot.ik.candidates, which lives here so that numba's cache recompiles it whenever
+the solver changes (a cached function is not recompiled when a function it calls in another file changes).
 """
 from __future__ import annotations
 
@@ -18,6 +20,8 @@ import numpy as np
 from .model import RobotModel
 
 _ACOS_SLACK = 1e-10  # poses at full stretch round to |cos| = 1 + tiny; still reachable
+# Reason codes of solve_within_limits (robot.ik.candidates).
+REACHABLE, OUT_OF_REACH, WRIST_SINGULAR = 0, 1, 8   # 2 + j: joint j limit
 
 
 def rot_z(a: np.ndarray) -> np.ndarray:
@@ -71,7 +75,7 @@ def _forward(q, prm):
 
 
 @numba.njit(cache=True, nogil=True)
-def solve_pose(T, prm, out):
+def _solve_pose(T, prm, out):
     """The 8 OPW solutions of one flange pose T (4, 4) into out (8, 6), rad in [-pi, pi], NaN rows where a branch
     cannot reach; prm: RobotModel.opw_params."""
     a1, a2, b, c1, c2, c3, c4 = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6]
@@ -122,7 +126,7 @@ def solve_pose(T, prm, out):
 def _inverse(T, prm):
     out = np.empty((len(T), 8, 6))
     for i in range(len(T)):
-        solve_pose(T[i], prm, out[i])
+        _solve_pose(T[i], prm, out[i])
     return out
 
 
@@ -130,3 +134,46 @@ def inverse(robot: RobotModel, flange_poses: np.ndarray) -> np.ndarray:
     """(n, 4, 4) flange poses in the base frame (mm) -> (n, 8, 6) joint angles (rad), NaN where unreachable."""
     T = np.ascontiguousarray(np.asarray(flange_poses, np.float64).reshape(-1, 4, 4))
     return _inverse(T, robot.opw_params)
+
+
+@numba.njit(cache=True, nogil=True)
+def solve_within_limits(tcp, to_flange, prm, lim, can_turn, singular_deg, todo, joints, reason):
+    """For the TCP poses tcp[todo] (n, 4, 4), each turned to the flange by every to_flange (K, 4, 4): the solutions
+    within the limits lim (6, 2) deg (joints with can_turn (6,) may take the angle +- 360 that fits) and with
+    |J5| >= singular_deg, into joints (n, K * 8, 6) deg (rows left as they are elsewhere), and a reason code per
+    pose into reason (n,): REACHABLE, OUT_OF_REACH, 2 + j (joint j's limit, the one most often violated) or
+    WRIST_SINGULAR. prm: RobotModel.opw_params. Compiled with the solver it calls, so that they change together."""
+    sols = np.empty((8, 6))
+    q = np.empty(6)
+    flange = np.empty((4, 4))
+    for i in todo:
+        exists = in_limits = False
+        violated = np.zeros(6, np.int64)
+        for k in range(len(to_flange)):
+            for a in range(3):
+                for b in range(4):
+                    flange[a, b] = (tcp[i, a, 0] * to_flange[k, 0, b] + tcp[i, a, 1] * to_flange[k, 1, b]
+                                    + tcp[i, a, 2] * to_flange[k, 2, b] + tcp[i, a, 3] * to_flange[k, 3, b])
+            _solve_pose(flange, prm, sols)
+            for r in range(8):
+                if np.isnan(sols[r, 0]):
+                    continue
+                exists = fits = True
+                for j in range(6):
+                    d = math.degrees(sols[r, j])
+                    for turn in (0.0, 360.0, -360.0):
+                        if lim[j, 0] <= d + turn <= lim[j, 1] and (turn == 0.0 or can_turn[j]):
+                            q[j] = d + turn
+                            break
+                    else:
+                        violated[j] += 1
+                        fits = False
+                if not fits:
+                    continue
+                in_limits = True
+                if abs(q[4]) >= singular_deg:
+                    joints[i, 8 * k + r] = q
+                    reason[i] = REACHABLE
+        if reason[i] != REACHABLE:
+            reason[i] = (OUT_OF_REACH if not exists else 2 + np.argmax(violated) if not in_limits
+                         else WRIST_SINGULAR)
