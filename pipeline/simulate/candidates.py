@@ -36,17 +36,20 @@ def candidate_pairs(surface: PaintSurface, nozzles: np.ndarray, approach: np.nda
     Faces whose plane the nozzle is behind are left out (unless the surface is two-sided). An elliptical footprint's
     exact test is the caller's.
 
-    One k-d tree range query per axial section finds, for all poses at once, the patches near the section's ball;
-    patches behind the nozzle or surely outside the cone (tested with their radius as margin) are dropped before
-    their faces are expanded, once per pose."""
+    One k-d tree range query per axial section (and class of patch size) finds, for all poses at once, the patches
+    near the section's ball; patches behind the nozzle or surely outside the cone (tested with their radius as
+    margin) are dropped before their faces are expanded, once per pose."""
     k = half_slope
     n_patches = len(surface.patch_count)
     found = []
     for a, b, c, radius in sections:
         balls = cKDTree(nozzles[poses] + c * approach[poses])
-        m = balls.sparse_distance_matrix(surface.patch_tree, radius + surface.patch_radii_mm.max(),
-                                         output_type="ndarray")
-        pose, patch = poses[m["i"]], m["j"]
+        pose, patch = [], []
+        for ids, tree, largest in surface.patch_trees:
+            m = balls.sparse_distance_matrix(tree, radius + largest, output_type="ndarray")
+            pose.append(poses[m["i"]])
+            patch.append(ids[m["j"]])
+        pose, patch = np.concatenate(pose), np.concatenate(patch)
         rel = surface.patch_centres_mm[patch] - nozzles[pose]
         hq = np.einsum("ij,ij->i", rel, approach[pose])
         rq2 = np.einsum("ij,ij->i", rel, rel) - hq ** 2
@@ -57,7 +60,9 @@ def candidate_pairs(surface: PaintSurface, nozzles: np.ndarray, approach: np.nda
             first = surface.patch_start[patch]
             keep &= np.einsum("ij,ij->i", nozzles[pose], surface.normals[first]) > surface.plane_offsets_mm[first]
         found.append(pose[keep] * n_patches + patch[keep])
-    pair = np.unique(np.concatenate(found))  # a patch near two sections' balls is expanded once
+    # a patch near two sections' balls is expanded once (np.unique hashes: 10x slower here than a sort)
+    pair = np.sort(np.concatenate(found))
+    pair = pair[np.r_[True, pair[1:] != pair[:-1]]] if len(pair) else pair
     pose, patch = pair // n_patches, pair % n_patches
     counts = surface.patch_count[patch]
     face = np.repeat(surface.patch_start[patch] - (np.cumsum(counts) - counts), counts) + np.arange(counts.sum())

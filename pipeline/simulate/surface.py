@@ -120,7 +120,12 @@ class PaintSurface:
         self.patch_centres_mm = np.add.reduceat(self.centroids_mm, self.patch_start) / self.patch_count[:, None]
         self.patch_radii_mm = np.maximum.reduceat(
             np.linalg.norm(self.centroids_mm - self.patch_centres_mm[patch], axis=1), self.patch_start)
-        self.patch_tree = cKDTree(self.patch_centres_mm)
+        # One k-d tree per class of patch radius, so that a range query is grown by its class's largest radius,
+        # not the mesh's (a CAD mesh of tiny facets with a few large ones would otherwise query far too wide).
+        largest = float(self.patch_radii_mm.max())
+        size = np.searchsorted(largest * np.array([1 / 64, 1 / 16, 1 / 4]), self.patch_radii_mm)
+        self.patch_trees = [(ids, cKDTree(self.patch_centres_mm[ids]), float(self.patch_radii_mm[ids].max()))
+                            for ids in (np.flatnonzero(size == k) for k in range(4)) if len(ids)]
         if config.two_sided is None:  # closed solids are painted from outside only; open shells on both sides
             merged = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
             merged.merge_vertices()
