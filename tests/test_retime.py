@@ -160,3 +160,27 @@ def test_no_air_move_goes_through_the_part_inside_an_open_crate():
     assert 0 < sum("not painted: no air move clear" in p for p in traj.problems) <= len(traj.left_out)
     painted = sum(len(pc.dense) for pc in rch.pieces if len(pc.dense) >= 2) - left_out
     assert painted > 2 * left_out, (painted, left_out)
+
+
+def test_the_gun_switches_exactly_where_the_piece_starts_and_no_step_exceeds_the_sample_time(monkeypatch):
+    """A switch time within 1 ms of a sample moves the sample onto it only where the steps either side stay within
+    sample_dt_s; otherwise the switch is a sample of its own (a pallet's program had a 40.x ms step)."""
+    import ocmg.motion.plan as plan_module
+
+    cell = default_cell()
+    dt = cell.motion.sample_dt_s
+    duration = 1.0
+
+    def linear_move(cell, joints_deg, track_mm, speed_mm_s, optimal=True, monotone=False):
+        def sample(t):   # the TCP travels 1 m/s, so u (m) equals t (s)
+            t = np.asarray(t, float)
+            return (np.zeros((len(t), 6)), np.zeros(len(t)), np.zeros((len(t), 3)), np.full(len(t), 1000.0), t)
+        return sample, duration, np.asarray([dt + 0.0005, 0.5, 1.0 - dt - 0.0007])
+
+    monkeypatch.setattr(plan_module, "time_move", linear_move)
+    move = plan_module._Move("paint", np.zeros((3, 6)), np.zeros(3), 0, 0, 250.0, paint=(0, 2))
+    chunk = plan_module._timed(cell, move)
+    steps = np.diff(chunk["t"])
+    assert steps.max() <= dt * (1 + 1e-9) and steps.min() > 0
+    on = chunk["t"][chunk["spray"]]
+    assert on[0] == pytest.approx(dt + 0.0005) and on[-1] == pytest.approx(1.0 - dt - 0.0007)
