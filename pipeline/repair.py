@@ -9,8 +9,9 @@ The next round offers a patch still uncovered the next direction of each tilt; t
 own direction (grazing ones included). Rounds paint their runs as untimed poses (an estimate, logged); the plan plus
 the repair paths is then reached, retimed and simulated as one program at one placement (chosen with the first
 candidates), so the coverage reported is the program's and every exporter writes the repair paths like any other
-path. Where the timed program falls short of the target, a second pass of rounds starts from the paint it lays. Patches left uncovered are reported with their area and why (no direction left that the robot reaches, or the
-round limit).
+path. Where the timed program falls short of the target, a second pass of rounds starts from the paint it lays.
+Patches left uncovered are reported with their area and why (no direction left that the robot reaches, or the round
+limit).
 
 Plain functions over the stage values; reach and retime only through their public entry points.
 """
