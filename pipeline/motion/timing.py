@@ -158,7 +158,8 @@ class _TimingPath:
                                    [cell.track.acceleration_mm_s2 / 1000.0] if self.with_track else []])
         self.cap = speed_mm_s / 1000.0
         self.u_given = u[np.cumsum(keep) - 1]
-        per_knot = np.maximum(np.ceil(np.diff(s) * 1000.0 * GRID_DENSITY / cell.motion.grid_mm),
+        # (TCP travel, not s: s also counts joint travel, which would add a gridpoint to nearly every 10 mm step)
+        per_knot = np.maximum(np.ceil(np.diff(u) * 1000.0 * GRID_DENSITY / cell.motion.grid_mm - 1e-6),
                               np.ceil(np.degrees(np.abs(np.diff(q, axis=0)).max(1)) / GRID_JOINT_DEG)).astype(int)
         self.grid = _subdivide(s, np.maximum(per_knot, 1))
 
