@@ -34,7 +34,8 @@ class Cycle:
     sample:       (m,) index of the trajectory sample each target is (the first of a run of repeats).
     positions_mm: (m, 3) TCP in the part frame of the target's presentation.
     rotations:    (m, 3, 3) TCP orientation (z = spray direction) in that frame.
-    joints_deg:   (m, 6) the IK solution (for configuration data).
+    joints_deg:   (m, 6) the IK solution (for configuration data), to 1e-6 deg: a joint at 0 or a multiple of 90
+                  deg gives the same quadrant, sign and turn whatever the rounding noise of the IK.
     presentation: (m,) int.
     move:         (m,) PAINT / APPROACH / AIR: the move arriving at the target (target 0: AIR, from anywhere).
     speed_mm_s:   (m,) TCP speed of that move (the cell's paint, approach or air speed).
@@ -120,8 +121,8 @@ def cycle_of(program) -> Cycle:
         names.append("track_mm")
         columns.append(track[keep])
     extax = np.stack(columns, axis=1) if columns else np.zeros((len(keep), 0))
-    return Cycle(keep, pos, rot, t.joints_deg[keep], t.presentation[keep], move, speed, stop, gun_on, gun_off,
-                 change, dwell, extax, tuple(names), frames, cell.flange_to_tcp())
+    return Cycle(keep, pos, rot, np.round(t.joints_deg[keep], 6) + 0.0, t.presentation[keep], move, speed, stop,
+                 gun_on, gun_off, change, dwell, extax, tuple(names), frames, cell.flange_to_tcp())
 
 
 # ---- arm configuration -------------------------------------------------------------------------------------------

@@ -86,9 +86,7 @@ def rapid(program, options) -> dict[str, bytes]:
     zone, signal = options["zone"], options["signal"]
     paint_speed = options["speed"] or cell.motion.paint_speed_mm_s
     branch = arm_branch(cell.robot, c.joints_deg)
-    # quadrants of the joints as written (1e-6 deg): a joint at a multiple of 90 deg must not flip quadrant on
-    # rounding noise
-    quadrant = np.floor(np.round(c.joints_deg[:, [0, 3, 5]], 6) / 90.0).astype(int)
+    quadrant = np.floor(c.joints_deg[:, [0, 3, 5]] / 90.0).astype(int)
     cfx = 4 * branch[:, 0] + 2 * branch[:, 1] + (c.joints_deg[:, 4] < 0)
     speeds = {0: "vPaint", 1: "vApproach", 2: "vAir"}
     pres_count = len(c.part_to_base)
