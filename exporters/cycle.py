@@ -121,7 +121,8 @@ def cycle_of(program) -> Cycle:
         names.append("track_mm")
         columns.append(track[keep])
     extax = np.stack(columns, axis=1) if columns else np.zeros((len(keep), 0))
-    return Cycle(keep, pos, rot, np.round(t.joints_deg[keep], 6) + 0.0, t.presentation[keep], move, speed, stop,
+    joints = np.round(t.joints_deg[keep], 6) + 0.0                     # (+ 0.0: no negative zeros)
+    return Cycle(keep, pos, rot, joints, t.presentation[keep], move, speed, stop,
                  gun_on, gun_off, change, dwell, extax, tuple(names), frames, cell.flange_to_tcp())
 
 

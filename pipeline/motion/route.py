@@ -82,7 +82,7 @@ class Clearance:
     def __init__(self, mesh, cell: CellConfig, part_to_base: np.ndarray):
         self.mesh = mesh
         self.cell = cell
-        self.part_to_base = part_to_base
+        self.base_to_part = np.linalg.inv(part_to_base)          # (P, 4, 4), the base at track position 0
         lo, hi = mesh.bounds if mesh is not None else (np.zeros(3), np.zeros(3))
         self.lo = lo - cell.motion.clearance_mm                 # the part's bounding box grown by the clearance
         self.hi = hi + cell.motion.clearance_mm
@@ -91,7 +91,7 @@ class Clearance:
     def to_part(self, presentation, track_mm) -> np.ndarray:
         """(m, 4, 4) robot base -> part frame for presentations (m,) or one, and track positions (m,)."""
         track = np.atleast_1d(np.asarray(track_mm, float))
-        return self.cell.base_to_part(self.part_to_base[presentation], track)
+        return self.cell.along_track(self.base_to_part[presentation], track)
 
     def exit_distance(self, point: np.ndarray, direction: np.ndarray) -> float:
         """How far from `point` along unit `direction` the grown bounding box is left (0 if outside)."""

@@ -49,7 +49,8 @@ def capsule_hits(mesh, segments: np.ndarray, radii_mm: np.ndarray = RADII_MM) ->
     # A capsule whose bounding box misses the part's cannot touch it.
     r = np.tile(radii_mm, n)[:, None]
     lo, hi = np.minimum(a, b) - r, np.maximum(a, b) + r
-    use &= (lo <= mesh.bounds[1]).all(1) & (hi >= mesh.bounds[0]).all(1)
+    part_lo, part_hi = mesh.bounds
+    use &= (lo <= part_hi).all(1) & (hi >= part_lo).all(1)
     if not use.any():
         return out.reshape(n, L)
     a, d, length, r = a[use], d[use] / length[use, None], length[use], r[use]

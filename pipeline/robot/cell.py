@@ -290,9 +290,14 @@ class CellConfig:
     def base_to_part(self, part_to_base: np.ndarray, track_mm) -> np.ndarray:
         """(..., 4, 4) robot base -> part frame for part -> base transforms (..., 4, 4) and track positions (...)
         (broadcast): the inverse, with the base moved along the track."""
+        return self.along_track(np.linalg.inv(part_to_base), track_mm)
+
+    def along_track(self, base_to_part: np.ndarray, track_mm) -> np.ndarray:
+        """(..., 4, 4) robot base -> part frame transforms of the base at track position 0, and track positions (...)
+        (broadcast) -> the transforms with the base moved to those positions along the track."""
         track = np.asarray(track_mm, float)
-        inv = np.linalg.inv(part_to_base)
-        out = np.broadcast_to(inv, (*np.broadcast_shapes(inv.shape[:-2], track.shape), 4, 4)).copy()
+        shape = np.broadcast_shapes(base_to_part.shape[:-2], track.shape)
+        out = np.broadcast_to(base_to_part, (*shape, 4, 4)).copy()
         if self.track is not None:
             out[..., :3, 3] += (out[..., :3, :3] @ self.track.axis) * track[..., None]
         return out

@@ -60,7 +60,7 @@ def candidate_pairs(surface: PaintSurface, nozzles: np.ndarray, approach: np.nda
             first = surface.patch_start[patch]
             keep &= np.einsum("ij,ij->i", nozzles[pose], surface.normals[first]) > surface.plane_offsets_mm[first]
         found.append(pose[keep] * n_patches + patch[keep])
-    # a patch near two sections' balls is expanded once (np.unique hashes: 10x slower here than a sort)
+    # a patch near two sections' balls is expanded once (np.unique hashes int64 ids: ~40x slower here than a sort)
     pair = np.sort(np.concatenate(found))
     pair = pair[np.r_[True, pair[1:] != pair[:-1]]] if len(pair) else pair
     pose, patch = pair // n_patches, pair % n_patches
