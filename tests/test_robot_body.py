@@ -98,3 +98,54 @@ def test_a_stretch_lost_between_two_reached_poses_is_reported():
     path, after, length_mm, why = r.unreached_stretches[0]
     assert (path, after) == (0, 0) and 100.0 < length_mm < 1000.0 and "hits the part" in why
     assert len(r.pieces) == 2                                       # painted up to the pillar from both sides
+
+
+def test_a_piece_is_cut_where_the_arm_swings_through_the_part_between_two_clear_samples():
+    """Two neighbouring samples 24 deg apart in J1 (as where the wrist turns fast near its singularity): the forearm
+    is clear of a thin post at both, but passes through it on the way from one to the other. The piece is cut
+    there, and a move's timing passes through the postures that were checked between them."""
+    from ocmg.reach.collisions import split_at_swing_hits
+    from ocmg.reach.result import Piece
+    from ocmg.motion.timing import time_move
+
+    cell = replace(default_cell(), presentation=FIXED, placement="fixed")
+    q = np.array([[-12.0, 10.0, 10.0, 0.0, 40.0, 0.0], [12.0, 10.0, 10.0, 0.0, 40.0, 0.0],
+                  [13.0, 10.0, 10.0, 0.0, 40.0, 0.0]])
+    middle = link_segments(cell.robot, np.r_[0.0, q[0, 1:]][None], cell.flange_to_nozzle())[0, 2].mean(0)
+    post = trimesh.creation.box((60.0, 30.0, 60.0), trimesh.transformations.translation_matrix(middle))
+    part_to_base = np.eye(4)[None]
+    assert not body_hits(cell.robot, cell.flange_to_nozzle(), post, q, np.eye(4)).any()   # both ends clear
+    piece = Piece(0, 0, np.arange(3), q, np.zeros(3), np.zeros(3))
+    pieces, cuts = split_at_swing_hits(cell, post, [piece], part_to_base)
+    assert [len(pc.dense) for pc in pieces] == [1, 2] and [(k, link) for _, k, link in cuts] == [(0, "forearm")]
+    assert split_at_swing_hits(cell, post, [Piece(0, 0, np.arange(2), q[1:], np.zeros(2), np.zeros(2))],
+                               part_to_base)[1] == []              # a 1 deg step is not a swing
+    # timed, the swing runs through those postures: J2 stays at 10 deg while J1 turns, though J2 moves after it
+    turn = q.copy()
+    turn[2, 1] = 16.0
+    sample, duration, _ = time_move(cell, turn, np.zeros(3), 250.0)
+    passed = sample(np.linspace(0.0, duration, 400))[0]
+    swing = (passed[:, 0] > -11.0) & (passed[:, 0] < 8.0)
+    assert swing.sum() > 20 and np.abs(passed[swing, 1] - 10.0).max() < 0.1     # 5.6 deg through the three alone
+
+
+def test_a_touch_only_the_timed_samples_find_is_planned_around():
+    """A 3 mm burr on the gun's axis at one timed sample, between two postures the checks pass: the timed
+    program finds it, the piece is cut on that step and the program planned again touches the part nowhere."""
+    cell = replace(default_cell(), presentation=FIXED, placement="fixed", part_position_mm=(1000.0, 0.0, 800.0))
+    paths = Paths.from_list([stroke([-200, -150, 0], [200, -150, 0], [0, 1, 0])])
+    bounds = np.array([[-250.0, -200.0, -50.0], [250.0, 200.0, 50.0]])
+    free = retime(paths, reach(paths, cell, bounds), cell)
+    i = int(np.flatnonzero(free.spray)[len(np.flatnonzero(free.spray)) // 2])
+    to_part = np.linalg.inv(reach(paths, cell, bounds).part_to_base[0])
+    gun = link_segments(cell.robot, free.joints_deg[i][None], cell.flange_to_nozzle())[0, 0]
+    burr = trimesh.creation.box((3.0, 3.0, 3.0),
+                                trimesh.transformations.translation_matrix(to_part[:3, :3] @ gun.mean(0) + to_part[:3, 3]))
+    r = reach(paths, cell, bounds, burr)
+    assert r.reachable.all()                                       # every posture reach checks is clear of it
+    traj = retime(paths, r, cell, burr)
+    to_parts = np.linalg.inv(r.part_to_base[traj.presentation])
+    assert not body_hits(cell.robot, cell.flange_to_nozzle(), burr, traj.joints_deg, to_parts).any()
+    assert any("would touch the part on the way to the next sample" in p for p in traj.problems), traj.problems
+    assert not any("hits the part" in p for p in traj.problems)
+    assert traj.spray.sum() > 0.8 * free.spray.sum()

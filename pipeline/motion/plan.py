@@ -10,8 +10,9 @@ off at painting speed. The end is home again.
 No move the plan makes goes through the part: the robot always knows a clear way home (routed, or else back the way
 it came with the gun off); a piece it cannot reach clear of the part from the last one is reached from home, and a
 piece it cannot reach even from home is left unpainted and reported. The robot body is checked against the part at
-every sample produced; what still hits (between checked painting samples) is listed like an unreachable pose (path,
-index, link).
+every sample produced; where a sample touches it although the postures around it passed, the step is marked and the
+program planned again around it (a piece cut there, a line shortened, an air move routed); what still hits after
+REPLANS plans is listed like an unreachable pose (path, index, link).
 """
 from __future__ import annotations
 
@@ -20,12 +21,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..paths import Paths
-from ..reach import Reach
+from ..reach import Piece, Reach
 from ..robot.body import LINKS
 from ..robot.cell import CellConfig
 from .route import Clearance, air, off_line, run_line
 from .timing import hold, time_move
 from .trajectory import Trajectory
+
+
+REPLANS = 2      # plans made again around body touches that only the timed samples found
 
 
 @dataclass
@@ -65,24 +69,59 @@ def _order(rch: Reach, cell: CellConfig) -> list:
 
 
 def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
-    """Time the whole job. mesh: the part (trimesh, part frame, mm) for the clearance checks; None skips them."""
+    """Time the whole job. mesh: the part (trimesh, part frame, mm) for the clearance checks; None skips them.
+
+    The body check at the timed samples can find a touch the checks while planning did not (they test postures a
+    little apart, and a grazing capsule flickers between them): the steps between postures where that happens are
+    marked in the Clearance and the program is planned again around them, up to REPLANS times."""
     if not np.array_equal(np.asarray(paths.path_ids), rch.path_ids):
         raise ValueError("retime: the Reach value was computed for different paths")
     problems: list[str] = [f"path {path}: piece cut after pose {i}: {why}" for path, i, why in rch.broken_moves]
     for pc in rch.pieces:
         if len(pc.dense) < 2:
-            pose = int(rch.dense_pose_index[pc.dense[0]]) - rch.path_slice(pc.path).start
-            problems.append(f"path {pc.path}: pose {pose} is reachable on its own "
+            problems.append(f"path {pc.path}: pose {_pose(rch, pc, 0)} is reachable on its own "
                             f"from presentation {pc.presentation}, with no reachable neighbour; not painted")
     clear = Clearance(mesh, cell, rch.part_to_base)
+    done: dict = {}
+    for attempt in range(REPLANS + 1):
+        moves, notes, left_out = _plan(rch, cell, clear, paths.n_paths)
+        chunks, hits = _time_checked(cell, moves, clear, done)
+        if attempt == REPLANS or not _mark_hit_steps(moves, chunks, hits, clear):
+            break
+    return _join(cell, rch, moves, chunks, hits, clear, problems + notes, left_out)
+
+
+def _pose(rch: Reach, pc: Piece, k: int) -> int:
+    """Index within its path of the pose at or before sample k of a piece."""
+    return int(rch.dense_pose_index[pc.dense[k]]) - rch.path_slice(pc.path).start
+
+
+def _split_known(rch: Reach, pc: Piece, clear: Clearance, problems: list) -> list[Piece]:
+    """A piece cut at the steps the timed program found the robot body touching the part on (Clearance.mark_hits);
+    the sub-pieces that still paint (>= 2 samples)."""
+    bad = np.flatnonzero(clear.way_hits(pc.joints_deg, pc.presentation, pc.track_mm, known_only=True)[1:])
+    out, start = [], 0
+    for k in list(bad) + [len(pc.dense) - 1]:
+        if k + 1 - start >= 2:
+            out.append(Piece(pc.path, pc.presentation, pc.dense[start:k + 1], pc.joints_deg[start:k + 1],
+                             pc.track_mm[start:k + 1], pc.roll_deg[start:k + 1]))
+        start = k + 1
+    problems += [f"path {pc.path}: piece cut after pose {_pose(rch, pc, int(k))}: the robot body would touch the "
+                 "part on the way to the next sample" for k in bad]
+    return out
+
+
+def _plan(rch: Reach, cell: CellConfig, clear: Clearance, n_paths: int):
+    """The moves of the program (see the module docstring) -> (moves, problems, left_out)."""
+    problems: list[str] = []
     home = np.asarray(cell.home_deg, float)
     m = cell.motion
     moves: list[_Move] = []
-    pieces = _order(rch, cell)
+    pieces = [sub for pc in _order(rch, cell) for sub in _split_known(rch, pc, clear, problems)]
     q, track, pres = home, 0.0, (pieces[0].presentation if pieces else 0)
     first_pres = pres
     painted = {pc.path for pc in pieces}
-    problems += [f"path {path}: nothing reachable to paint; skipped" for path in range(paths.n_paths)
+    problems += [f"path {path}: nothing reachable to paint; skipped" for path in range(n_paths)
                  if path not in painted]
 
     def air_legs(route, p):
@@ -119,9 +158,8 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
         if via_home:
             route_in = air(cell, clear, home, approach[0], p, track, t0)
         if route_in is None:  # a program that drives through the part is worth less than one piece's paint
-            pose = int(rch.dense_pose_index[pc.dense[0]]) - rch.path_slice(pc.path).start
-            problems.append(f"path {pc.path}: piece from pose {pose} ({len(pc.dense)} samples) not painted: no air "
-                            "move clear of the part reaches it")
+            problems.append(f"path {pc.path}: piece from pose {_pose(rch, pc, 0)} ({len(pc.dense)} samples) not "
+                            "painted: no air move clear of the part reaches it")
             left_out.append((pc.path, len(pc.dense)))
             continue
         problems += notes
@@ -147,7 +185,7 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
     moves += air_legs(way_home(here), pres)
     if not moves:
         moves.append(_Move("wait", home[None], np.zeros(1), -1, first_pres, 0.0, 0.0))
-    return _sample(cell, rch, moves, clear, problems, tuple(left_out))
+    return moves, problems, tuple(left_out)
 
 
 def _clear_part(clear: Clearance, joints_deg: np.ndarray, presentation: int, track_mm: float) -> np.ndarray:
@@ -155,26 +193,56 @@ def _clear_part(clear: Clearance, joints_deg: np.ndarray, presentation: int, tra
     run-in, run-out, approach or retract is shortened there; the air move that follows is routed around)."""
     if clear.mesh is None or len(joints_deg) < 2:
         return joints_deg
-    hits = clear.link_hits(joints_deg[1:], presentation, track_mm).any(1)
+    hits = clear.way_hits(joints_deg, presentation, track_mm)[1:]
     return joints_deg[:1 + (int(np.argmax(hits)) if hits.any() else len(hits))]
 
 
-def _sample(cell: CellConfig, rch: Reach, moves: list[_Move], clear: Clearance, problems: list,
-            left_out: tuple = ()) -> Trajectory:
-    """Time every move, sample it (at most sample_dt_s apart, and exactly where the gun switches), check the robot
-    body at every sample (a move whose cubic spline swings into the part between the postures the checks passed is
-    timed again through the monotone spline, where toppra can time it), and join the samples into a Trajectory."""
-    chunks = [_timed(cell, mv) for mv in moves]
-    hits = clear.link_hits(np.concatenate([c["q"] for c in chunks]), np.concatenate([c["pres"] for c in chunks]),
-                           np.concatenate([c["track"] for c in chunks]))
-    hits = np.split(hits, np.cumsum([len(c["q"]) for c in chunks])[:-1])
-    for i, mv in enumerate(moves):
-        if mv.kind != "wait" and chunks[i]["duration"] > 0.0 and hits[i].any():
+def _time_checked(cell: CellConfig, moves: list[_Move], clear: Clearance, done: dict):
+    """Time every move, sample it (at most sample_dt_s apart, and exactly where the gun switches) and check the
+    robot body at every sample; a move whose cubic spline swings into the part between the postures the checks
+    passed is timed again through the monotone spline, where toppra can time it. done: (chunk, hits) of moves
+    timed by an earlier plan, by _move_key, used and filled. Returns (chunks, hits per chunk (k, 4))."""
+    keys = [_move_key(mv) for mv in moves]
+    new = [i for i, key in enumerate(keys) if key not in done]
+    chunks = [_timed(cell, moves[i]) for i in new]
+    if chunks:
+        hits = clear.link_hits(np.concatenate([c["q"] for c in chunks]), np.concatenate([c["pres"] for c in chunks]),
+                               np.concatenate([c["track"] for c in chunks]))
+        hits = np.split(hits, np.cumsum([len(c["q"]) for c in chunks])[:-1])
+    for i, c, h in zip(new, chunks, hits if chunks else []):
+        mv = moves[i]
+        if mv.kind != "wait" and c["duration"] > 0.0 and h.any():
             try:
-                chunks[i] = _timed(cell, mv, monotone=True)
+                c = _timed(cell, mv, monotone=True)
+                h = clear.link_hits(c["q"], mv.presentation, c["track"])
             except RuntimeError:   # toppra finds no timing on it: keep the cubic one (the final check reports)
-                continue
-            hits[i] = clear.link_hits(chunks[i]["q"], mv.presentation, chunks[i]["track"])
+                pass
+        done[keys[i]] = (c, h)
+    return [done[key][0] for key in keys], [done[key][1] for key in keys]
+
+
+def _move_key(mv: _Move) -> tuple:
+    """What a move's timing depends on."""
+    return (mv.kind, mv.path_id, mv.presentation, mv.speed_mm_s, mv.wait_s, mv.paint, mv.joints_deg.tobytes(),
+            mv.track_mm.tobytes())
+
+
+def _mark_hit_steps(moves: list[_Move], chunks: list[dict], hits: list[np.ndarray], clear: Clearance) -> int:
+    """Mark in clear the steps between a move's postures on which a timed sample has the body in the part; how
+    many steps are new."""
+    new = 0
+    for mv, c, h in zip(moves, chunks, hits):
+        bad = h.any(1)
+        if mv.kind == "wait" or len(mv.joints_deg) < 2 or not bad.any():
+            continue
+        steps = np.clip(np.searchsorted(c["u_at"], c["u"][bad], side="right") - 1, 0, len(mv.joints_deg) - 2)
+        new += clear.mark_hits(mv.joints_deg, mv.track_mm, mv.presentation, np.unique(steps))
+    return new
+
+
+def _join(cell: CellConfig, rch: Reach, moves: list[_Move], chunks: list[dict], hits: list[np.ndarray],
+          clear: Clearance, problems: list, left_out: tuple) -> Trajectory:
+    """The timed moves' samples joined into a Trajectory, with the final checks."""
     keep = []
     t0 = 0.0
     pending_change = True                        # the first sample states the presentation
@@ -234,9 +302,9 @@ def _timed(cell: CellConfig, mv: _Move, monotone: bool = False) -> dict:
                     ts = np.sort(np.r_[ts, switch])
         on, off = ts[int(np.argmin(np.abs(ts - on)))], ts[int(np.argmin(np.abs(ts - off)))]
         spray = (ts >= on - 1e-9) & (ts <= off + 1e-9)
-    q, track, xyz, speed, _ = fn(ts)
+    q, track, xyz, speed, u = fn(ts)
     return dict(t=ts, q=q, track=track, xyz=xyz, speed=speed, spray=spray, path=np.where(spray, mv.path_id, -1),
-                pres=np.full(len(ts), mv.presentation), duration=duration)
+                pres=np.full(len(ts), mv.presentation), duration=duration, u=u, u_at=u_at)
 
 
 def _final_check(clear: Clearance, q, track, pres, spray, path, hits, rch: Reach, positions, problems: list) -> None:

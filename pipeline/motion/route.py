@@ -14,7 +14,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..reach import MAX_STEP_DEG
-from ..robot.body import LINKS, body_hits
+from ..robot.body import LINKS, body_hits, fill_steps
 from ..robot.cell import CellConfig
 from ..robot.ik import nearest
 
@@ -75,13 +75,26 @@ def joint_move(cell: CellConfig, qa: np.ndarray, qb: np.ndarray, ta: float = 0.0
     return qa + t[:, None] * (qb - qa), ta + t * (tb - ta)
 
 
+def _rows(joints_deg: np.ndarray, track_mm: np.ndarray, presentation: int) -> np.ndarray:
+    """(m, 8) postures with their track position and presentation, rounded to compare."""
+    return np.round(np.c_[joints_deg, track_mm, np.full(len(joints_deg), presentation)], 6)
+
+
+def _step_key(a: np.ndarray, b: np.ndarray) -> bytes:
+    """A step between two _rows, either way round."""
+    return (np.r_[a, b] if tuple(a) <= tuple(b) else np.r_[b, a]).tobytes()
+
+
 class Clearance:
     """The robot against the part mesh (part frame): link capsules (robot.body) and nozzle segment crossings by
-    embree rays, plus an inside test of the nozzle when the mesh is watertight. Without a mesh nothing collides."""
+    embree rays, plus an inside test of the nozzle when the mesh is watertight. Without a mesh nothing collides.
+    Steps between postures on which a timed program had the body touch the part (mark_hits) count as hits."""
 
     def __init__(self, mesh, cell: CellConfig, part_to_base: np.ndarray):
         self.mesh = mesh
         self.cell = cell
+        self._known: set[bytes] = set()
+        self._known_rows = np.zeros((0, 8))
         self.base_to_part = np.linalg.inv(part_to_base)          # (P, 4, 4), the base at track position 0
         lo, hi = mesh.bounds if mesh is not None else (np.zeros(3), np.zeros(3))
         self.lo = lo - cell.motion.clearance_mm                 # the part's bounding box grown by the clearance
@@ -142,11 +155,39 @@ class Clearance:
         T = self.to_part(presentation, np.broadcast_to(track_mm, len(joints_deg)))
         return body_hits(self.cell.robot, self.cell.flange_to_nozzle(), self.mesh, joints_deg, T)
 
+    def mark_hits(self, joints_deg: np.ndarray, track_mm: np.ndarray, presentation: int, steps) -> int:
+        """Record steps k -> k + 1 of a move's postures (m, 6), track (m,) as touching the part; how many are new."""
+        rows = _rows(joints_deg, track_mm, presentation)
+        before = len(self._known)
+        for k in steps:
+            self._known.add(_step_key(rows[k], rows[k + 1]))
+            self._known_rows = np.vstack([self._known_rows, rows[k:k + 2]])
+        return len(self._known) - before
+
+    def way_hits(self, joints_deg: np.ndarray, presentation: int, track_mm=0.0, known_only: bool = False):
+        """(m, 6) postures of a move -> (m,) bool: the robot body touches the part at that posture or on the way to
+        it from the one before (checked at the postures robot.body.fill_steps puts between them, which the move's
+        timing passes through, and by the steps marked). known_only: the marked steps alone."""
+        track = np.broadcast_to(np.asarray(track_mm, float), len(joints_deg))
+        out = np.zeros(len(joints_deg), bool)
+        if self.mesh is None:
+            return out
+        if self._known and len(joints_deg) > 1:
+            rows = _rows(joints_deg, track, presentation)
+            member = (rows[:, None, :] == self._known_rows[None]).all(2).any(1)
+            for k in np.flatnonzero(member[:-1] & member[1:]):
+                out[k + 1] = _step_key(rows[k], rows[k + 1]) in self._known
+        if known_only:
+            return out
+        q, t, at = fill_steps(joints_deg, track)
+        hit = self.link_hits(q, presentation, t).any(1)
+        return out | (np.logical_or.reduceat(hit, np.r_[0, at[:-1] + 1]) if len(at) > 1 else hit[at])
+
     def move_hits(self, joints_deg: np.ndarray, presentation: int, track_mm=0.0) -> bool:
         if self.mesh is None:
             return False
         return bool(self.crossings(self.nozzles(joints_deg, presentation, track_mm)).any()
-                    or self.link_hits(joints_deg, presentation, track_mm).any())
+                    or self.way_hits(joints_deg, presentation, track_mm).any())
 
 
 def _lift(cell: CellConfig, clear: Clearance, q: np.ndarray, presentation: int, track: float) -> np.ndarray:

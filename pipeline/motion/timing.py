@@ -15,6 +15,7 @@ import toppra as ta
 import toppra.algorithm as talgo
 import toppra.constraint as tcon
 
+from ..robot.body import fill_steps
 from ..robot.cell import CellConfig
 
 logging.getLogger("toppra").setLevel(logging.ERROR)
@@ -133,6 +134,7 @@ class _TimingPath:
                  monotone: bool = False):
         self.with_track = cell.track is not None
         self.fixed_track = float(track_mm[0])
+        joints_deg, track_mm, given = fill_steps(joints_deg, track_mm)    # through the postures the checks passed
         xyz = cell.tcp_poses(joints_deg, track_mm)[:, :3, 3] / 1000.0                   # m, cell frame
         q = np.radians(joints_deg)
         ds = np.hypot(np.linalg.norm(np.diff(xyz, axis=0), axis=1), 0.05 * np.linalg.norm(np.diff(q, axis=0), axis=1))
@@ -157,7 +159,7 @@ class _TimingPath:
                                    [cell.motion.cartesian_accel_mm_s2 / 1000.0] * 3, [big],
                                    [cell.track.acceleration_mm_s2 / 1000.0] if self.with_track else []])
         self.cap = speed_mm_s / 1000.0
-        self.u_given = u[np.cumsum(keep) - 1]
+        self.u_given = u[np.cumsum(keep) - 1][given]
         # (TCP travel, not s: s also counts joint travel, which would add a gridpoint to nearly every 10 mm step)
         per_knot = np.maximum(np.ceil(np.diff(u) * 1000.0 * GRID_DENSITY / cell.motion.grid_mm - 1e-6),
                               np.ceil(np.degrees(np.abs(np.diff(q, axis=0)).max(1)) / GRID_JOINT_DEG)).astype(int)

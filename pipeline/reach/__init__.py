@@ -11,7 +11,8 @@ motion (squared joint steps in seconds at full joint speed, plus a small prefere
 part mesh, the robot body (robot.body: gun, wrist, forearm, upper arm) is checked at the chosen states; states that
 hit the part are dropped and the programme rerun. A second programme over the presentations then cuts each path into
 pieces: it leaves as few samples unreached as any presentation allows, then uses as few cuts as it can. Pieces
-overlap by overlap_mm at each cut so the paint blends. Only samples no presentation reaches are unreachable; each
+overlap by overlap_mm at each cut so the paint blends. A piece is also cut where the robot would swing into the part
+between two clear samples (robot.body.fill_steps). Only samples no presentation reaches are unreachable; each
 unreachable pose is listed with the reason (IK, joint limit, wrist singularity, the robot link hitting the part, or,
 for a part that stands on a turntable or fixture, a gun below the part's lowest point).
 

@@ -3,8 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..robot.body import body_hits
+from ..robot.body import LINKS, body_hits, fill_steps
 from ..robot.cell import CellConfig
+from .result import Piece
 
 
 ALL_CLEAR = -2    # `known` value: every state still valid at the sample has been checked and is clear
@@ -57,3 +58,42 @@ def drop_colliding_samples(cell: CellConfig, mesh, cands, valid, states, to_part
         bad = hits.any(1)
         valid[p, idx[bad]] = False
         hit_link[p, idx[bad]] = np.argmax(hits[bad], axis=1)
+
+
+def split_at_swing_hits(cell: CellConfig, mesh, pieces: list[Piece], part_to_base: np.ndarray):
+    """Pieces cut where the robot, turning fast between two neighbouring samples (more than body.CHECK_STEP_DEG in
+    some joint, e.g. the wrist near its singularity), would hit the part at the postures body.fill_steps puts
+    between them: both samples are clear, the swing between them is not. Returns (pieces, cuts), cuts: (piece,
+    sample index k in it, link name) for each interval k -> k + 1 left out."""
+    base_to_part = np.linalg.inv(part_to_base)
+    q_all, to_part, owner = [], [], []
+    for n, pc in enumerate(pieces):
+        q, track, at = fill_steps(pc.joints_deg, pc.track_mm)
+        inserted = np.setdiff1d(np.arange(len(q)), at)
+        if len(inserted):
+            q_all.append(q[inserted])
+            to_part.append(cell.along_track(base_to_part[pc.presentation], track[inserted]))
+            # the interval each inserted posture lies in
+            owner.append(np.stack([np.full(len(inserted), n), np.searchsorted(at, inserted) - 1], axis=1))
+    if not q_all:
+        return pieces, []
+    hits = body_hits(cell.robot, cell.flange_to_nozzle(), mesh, np.concatenate(q_all), np.concatenate(to_part))
+    owner = np.concatenate(owner)
+    bad = {}
+    for (n, k), h in zip(owner[hits.any(1)], hits[hits.any(1)]):
+        bad.setdefault(int(n), {}).setdefault(int(k), LINKS[int(np.argmax(h))])
+    out, cuts = [], []
+    for n, pc in enumerate(pieces):
+        if n not in bad:
+            out.append(pc)
+            continue
+        start = 0
+        for k in sorted(bad[n]):
+            cuts.append((pc, k, bad[n][k]))
+            if k + 1 > start:
+                out.append(Piece(pc.path, pc.presentation, pc.dense[start:k + 1], pc.joints_deg[start:k + 1],
+                                 pc.track_mm[start:k + 1], pc.roll_deg[start:k + 1]))
+            start = k + 1
+        out.append(Piece(pc.path, pc.presentation, pc.dense[start:], pc.joints_deg[start:], pc.track_mm[start:],
+                         pc.roll_deg[start:]))
+    return out, cuts

@@ -9,7 +9,7 @@ from ..robot.cell import CellConfig, Placement
 from ..robot.ik import candidates, reason_text
 from ..robot.opw import rot_z
 from ..robot.placement import choose_placement
-from .collisions import drop_colliding_samples, drop_colliding_states
+from .collisions import drop_colliding_samples, drop_colliding_states, split_at_swing_hits
 from .pieces import MAX_STEP_DEG, extend, presentation_plan, runs, smooth_piece, unwrap_path
 from .result import Piece, Reach
 from .samples import densify, reference_frames
@@ -143,6 +143,11 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
         f2n = cell.flange_to_nozzle()
         smoothed = [pc if not body_hits(cell.robot, f2n, mesh, pc.joints_deg, to_part[pc.presentation, pc.dense]).any()
                     else raw for pc, raw in zip(smoothed, pieces)]
+        smoothed, cuts = split_at_swing_hits(cell, mesh, smoothed, part_to_base)
+        first_pose = {path: int(np.flatnonzero(paths.path_ids == path)[0]) for path in {pc.path for pc, _, _ in cuts}}
+        broken_moves += [(pc.path, int(d_src[pc.dense[k]] - first_pose[pc.path]),
+                          f"the robot's {link} would hit the part turning to the next sample")
+                         for pc, k, link in cuts]
     pieces = smoothed
 
     # Per-sample results from each sample's own presentation (overlaps at cuts belong to both pieces).

@@ -13,6 +13,28 @@ from .model import RobotModel
 # shells are not published; these are generous envelopes of the ROS-Industrial meshes.
 LINKS = ("gun", "wrist", "forearm", "upper arm")
 RADII_MM = np.array([35.0, 70.0, 90.0, 110.0])
+# The body is checked at postures at most this far apart (largest joint step); a move's timing passes through the
+# same postures, so that the robot does not swing between checked postures (see fill_steps).
+CHECK_STEP_DEG = 2.0
+
+
+def fill_steps(joints_deg: np.ndarray, track_mm: np.ndarray, max_step_deg: float = CHECK_STEP_DEG):
+    """A move's postures (m, 6) deg and track positions (m,) mm with postures interpolated linearly (joints and
+    track) wherever two neighbours differ by more than max_step_deg in some joint, e.g. where the wrist turns fast
+    near its singularity. Returns (joints (m', 6), track (m',), at (m,) index of each given posture)."""
+    q = np.asarray(joints_deg, float)
+    track = np.asarray(track_mm, float)
+    if len(q) < 2:
+        return q, track, np.arange(len(q))
+    parts = np.maximum(1, np.ceil(np.abs(np.diff(q, axis=0)).max(1) / max_step_deg - 1e-9)).astype(int)
+    at = np.r_[0, np.cumsum(parts)]
+    if at[-1] == len(q) - 1:
+        return q, track, at
+    k = np.repeat(np.arange(len(parts)), parts)                      # interval of each output posture but the last
+    frac = (np.arange(len(k)) - at[k])[:, None] / parts[k, None]
+    out_q = np.concatenate([q[k] + frac * (q[k + 1] - q[k]), q[-1:]])
+    out_t = np.r_[track[k] + frac[:, 0] * (track[k + 1] - track[k]), track[-1]]
+    return out_q, out_t, at
 
 
 def link_segments(robot: RobotModel, joints_deg: np.ndarray, flange_to_nozzle: np.ndarray) -> np.ndarray:
