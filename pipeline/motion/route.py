@@ -95,6 +95,7 @@ class Clearance:
         self.cell = cell
         self._known: set[bytes] = set()
         self._known_rows = np.zeros((0, 8))
+        self.routes: dict = {}                                   # air(): the routes found, by their ends
         self.base_to_part = np.linalg.inv(part_to_base)          # (P, 4, 4), the base at track position 0
         lo, hi = mesh.bounds if mesh is not None else (np.zeros(3), np.zeros(3))
         self.lo = lo - cell.motion.clearance_mm                 # the part's bounding box grown by the clearance
@@ -267,7 +268,20 @@ def air(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, pres
     """Air move (qa, track ta) -> (qb, track tb) that keeps the robot out of the part (see module docstring), as a
     list of legs (joints (m_i, 6), track (m_i,)); the robot stops between legs, so each leg is timed on its own and
     no corner is cut. A track move is made first, in the lifted posture when the lift is needed. None when no route
-    clear of the part is found."""
+    clear of the part is found. A route found before is reused while none of its steps has been marked since (marks
+    only add hits, so no route found before stays none)."""
+    key = (qa.tobytes(), qb.tobytes(), presentation, ta, tb)
+    if key in clear.routes:
+        legs = clear.routes[key]
+        if legs is None or not any(clear.way_hits(q, presentation, t, known_only=True).any() for q, t in legs):
+            return legs
+    clear.routes[key] = legs = _route(cell, clear, qa, qb, presentation, ta, tb)
+    return legs
+
+
+def _route(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, presentation: int, ta: float,
+           tb: float) -> list[tuple[np.ndarray, np.ndarray]] | None:
+    """air() without the reuse."""
     direct = joint_move(cell, qa, qb, ta, tb)
     if not clear.move_hits(direct[0], presentation, direct[1]):
         return [direct]
