@@ -77,7 +77,7 @@ def joint_move(cell: CellConfig, qa: np.ndarray, qb: np.ndarray, ta: float = 0.0
 
 def _rows(joints_deg: np.ndarray, track_mm: np.ndarray, presentation: int) -> np.ndarray:
     """(m, 8) postures with their track position and presentation, rounded to compare."""
-    return np.round(np.c_[joints_deg, track_mm, np.full(len(joints_deg), presentation)], 6)
+    return np.round(np.c_[joints_deg, track_mm, np.full(len(joints_deg), presentation)], 6) + 0.0   # (no -0.0)
 
 
 def _step_key(a: np.ndarray, b: np.ndarray) -> bytes:
@@ -94,7 +94,7 @@ class Clearance:
         self.mesh = mesh
         self.cell = cell
         self._known: set[bytes] = set()
-        self._known_rows = np.zeros((0, 8))
+        self._known_rows: set[bytes] = set()                     # the postures at either end of a marked step
         self.routes: dict = {}                                   # air(): the routes found, by their ends
         self.base_to_part = np.linalg.inv(part_to_base)          # (P, 4, 4), the base at track position 0
         lo, hi = mesh.bounds if mesh is not None else (np.zeros(3), np.zeros(3))
@@ -162,7 +162,7 @@ class Clearance:
         before = len(self._known)
         for k in steps:
             self._known.add(_step_key(rows[k], rows[k + 1]))
-            self._known_rows = np.vstack([self._known_rows, rows[k:k + 2]])
+            self._known_rows |= {rows[k].tobytes(), rows[k + 1].tobytes()}
         return len(self._known) - before
 
     def way_hits(self, joints_deg: np.ndarray, presentation: int, track_mm=0.0, known_only: bool = False):
@@ -175,7 +175,7 @@ class Clearance:
             return out
         if self._known and len(joints_deg) > 1:
             rows = _rows(joints_deg, track, presentation)
-            member = (rows[:, None, :] == self._known_rows[None]).all(2).any(1)
+            member = np.array([row.tobytes() in self._known_rows for row in rows])
             for k in np.flatnonzero(member[:-1] & member[1:]):
                 out[k + 1] = _step_key(rows[k], rows[k + 1]) in self._known
         if known_only:
