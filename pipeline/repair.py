@@ -31,6 +31,7 @@ from .raster import RasterConfig, face_set_paths, floor_z
 from .raster.passes import even_pitch_mm
 from .raster.regions import corner_components, find_regions, nozzle_clear, perpendicular_basis, sprayable_sides
 from .reach import Reach, extend_reach, reach
+from .motion.route import Clearance
 from .retime import Trajectory, retime, verify
 from .robot.cell import CellConfig
 from .simplify import RdpConfig, simplify
@@ -348,13 +349,14 @@ def repair_poses(surface: PaintSurface, paths: Paths, sim: SimConfig, gun: GunCo
 def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: Reach, trajectory: Trajectory,
            problems: tuple[str, ...], coverage: Coverage, cell: CellConfig, bounds: np.ndarray, sim: SimConfig,
            rdp: RdpConfig, gun: GunConfig, config: RepairConfig = RepairConfig(),
-           raster: RasterConfig = RasterConfig()) -> Repaired:
+           raster: RasterConfig = RasterConfig(), clear: Clearance | None = None) -> Repaired:
     """Repair rounds on top of a plan that was reached, timed and simulated: its (simplified) paths, their reach,
     trajectory, problems and coverage on `surface` (simulated with sim and `gun`), for the cell with the part's
     bounds (2, 3). Repair paths are simplified with rdp like any plan. The plan plus the repair paths is reached,
     retimed and simulated once more as one program; where that still falls short of the target, the next pass's
     rounds start from its paint (up to config.passes). A program that paints less than the one before it (the log's
-    discarded_coverage) is dropped; without repair paths the plan comes back as it was."""
+    discarded_coverage) is dropped; without repair paths the plan comes back as it was. clear: the first program's
+    Clearance (retime), whose routes and timed moves serve the repaired programs at its placement."""
     robot = ThroughCell(mesh, cell, bounds, rdp, paths, reached)
     before, tried, all_added, all_rounds, discarded = coverage, Tries.none(surface.n_faces), [], [], None
     seconds = {"rounds": 0.0, "final_program": 0.0}
@@ -371,7 +373,9 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
         start = time.perf_counter()
         longer = concat_paths(paths, *added)
         got = robot.reach_program(concat_paths(*added))
-        timed = retime(longer, got, cell, mesh)
+        if clear is None or not clear.fits(mesh, cell, got.part_to_base):  # placed anew: the next pass reuses it
+            clear = Clearance(mesh, cell, got.part_to_base)
+        timed = retime(longer, got, cell, mesh, clear)
         painted = simulate_trajectory(surface, timed.positions_mm, timed.approach, timed.time_s, timed.spray, sim,
                                       groups=timed.presentation)
         seconds["final_program"] += time.perf_counter() - start

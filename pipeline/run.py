@@ -24,6 +24,7 @@ from .concatenate import ConcatConfig, concatenate
 from .data.paintnet import read_trajectory
 from .export import ExportPlan, Program, export, plan_exports
 from .ingest import IngestConfig, IngestError, Part, ingest, safe_name
+from .motion.route import Clearance
 from .paths import Paths
 from .raster import RasterConfig, plan_raster, planning_surface
 from .reach import reach
@@ -163,7 +164,8 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
     bounds = part.mesh.bounds if part.mesh is not None else np.stack([part.points_mm.min(0), part.points_mm.max(0)])
     reached = reach(simple, settings.cell, bounds, part.mesh)
     lap("reach")
-    trajectory = retime(simple, reached, settings.cell, part.mesh)
+    clear = Clearance(part.mesh, settings.cell, reached.part_to_base)  # its routes serve repair's programs too
+    trajectory = retime(simple, reached, settings.cell, part.mesh, clear)
     problems = list(trajectory.problems) + verify(trajectory, settings.cell)
     lap("retime")
     coverage = repaired = None
@@ -176,7 +178,8 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
         lap("simulate")
     if coverage is not None and settings.repair is not None:
         repaired = repair(surface, part.mesh, simple, reached, trajectory, tuple(problems), coverage, settings.cell,
-                          bounds, settings.sim, settings.rdp, settings.cell.tool.gun, settings.repair, settings.raster)
+                          bounds, settings.sim, settings.rdp, settings.cell.tool.gun, settings.repair, settings.raster,
+                          clear)
         simple, reached, trajectory, coverage = repaired.paths, repaired.reached, repaired.trajectory, repaired.coverage
         problems = list(repaired.problems)
         lap("repair")

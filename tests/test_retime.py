@@ -152,10 +152,16 @@ def test_no_air_move_goes_through_the_part_inside_an_open_crate():
     paths = Paths.from_list([(floor, np.tile([0.0, 0.0, -1.0], (len(floor), 1)))])
     cell = default_cell()
     rch = reach(paths, cell, mesh.bounds, mesh)
-    traj = retime(paths, rch, cell, mesh)
-    assert not any("hits the part" in p or "crosses" in p or "inside" in p for p in traj.problems), traj.problems
     clear = Clearance(mesh, cell, rch.part_to_base)
-    assert not clear.link_hits(traj.joints_deg, traj.presentation, traj.track_mm).any()
+    traj = retime(paths, rch, cell, mesh, clear)
+    assert not any("hits the part" in p or "crosses" in p or "inside" in p for p in traj.problems), traj.problems
+    assert not Clearance(mesh, cell, rch.part_to_base).link_hits(traj.joints_deg, traj.presentation,
+                                                                 traj.track_mm).any()
+    # A second program at that placement (repair's) reuses what the first found: nothing routed or timed anew.
+    found = len(clear.routes), len(clear.timed)
+    again = retime(paths, rch, cell, mesh, clear)
+    assert (len(clear.routes), len(clear.timed)) == found
+    np.testing.assert_array_equal(again.joints_deg, traj.joints_deg)
     left_out = sum(n for _, n in traj.left_out)
     assert 0 < sum("not painted: no air move clear" in p for p in traj.problems) <= len(traj.left_out)
     painted = sum(len(pc.dense) for pc in rch.pieces if len(pc.dense) >= 2) - left_out

@@ -68,8 +68,9 @@ def _order(rch: Reach, cell: CellConfig) -> list:
     return out
 
 
-def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
+def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None, clear: Clearance | None = None) -> Trajectory:
     """Time the whole job. mesh: the part (trimesh, part frame, mm) for the clearance checks; None skips them.
+    clear: the Clearance of an earlier retime of this part, reused where it fits (same mesh, cell and placement).
 
     The body check at the timed samples can find a touch the checks while planning did not (they test postures a
     little apart, and a grazing capsule flickers between them): the steps between postures where that happens are
@@ -81,11 +82,11 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None) -> Trajectory:
         if len(pc.dense) < 2:
             problems.append(f"path {pc.path}: pose {_pose(rch, pc, 0)} is reachable on its own "
                             f"from presentation {pc.presentation}, with no reachable neighbour; not painted")
-    clear = Clearance(mesh, cell, rch.part_to_base)
-    done: dict = {}
+    if clear is None or not clear.fits(mesh, cell, rch.part_to_base):
+        clear = Clearance(mesh, cell, rch.part_to_base)
     for attempt in range(REPLANS + 1):
         moves, notes, left_out = _plan(rch, cell, clear, paths.n_paths)
-        chunks, hits = _time_checked(cell, moves, clear, done)
+        chunks, hits = _time_checked(cell, moves, clear)
         if attempt == REPLANS or not _mark_hit_steps(moves, chunks, hits, clear):
             break
     return _join(cell, rch, moves, chunks, hits, clear, problems + notes, left_out)
@@ -197,11 +198,12 @@ def _clear_part(clear: Clearance, joints_deg: np.ndarray, presentation: int, tra
     return joints_deg[:1 + (int(np.argmax(hits)) if hits.any() else len(hits))]
 
 
-def _time_checked(cell: CellConfig, moves: list[_Move], clear: Clearance, done: dict):
+def _time_checked(cell: CellConfig, moves: list[_Move], clear: Clearance):
     """Time every move, sample it (at most sample_dt_s apart, and exactly where the gun switches) and check the
     robot body at every sample; a move whose cubic spline swings into the part between the postures the checks
-    passed is timed again through the monotone spline, where toppra can time it. done: (chunk, hits) of moves
-    timed by an earlier plan, by _move_key, used and filled. Returns (chunks, hits per chunk (k, 4))."""
+    passed is timed again through the monotone spline, where toppra can time it. Moves an earlier plan timed
+    (clear.timed: (chunk, hits) by _move_key) are taken from there. Returns (chunks, hits per chunk (k, 4))."""
+    done = clear.timed
     keys = [_move_key(mv) for mv in moves]
     new = [i for i, key in enumerate(keys) if key not in done]
     chunks = [_timed(cell, moves[i]) for i in new]

@@ -88,7 +88,9 @@ def _step_key(a: np.ndarray, b: np.ndarray) -> bytes:
 class Clearance:
     """The robot against the part mesh (part frame): link capsules (robot.body) and nozzle segment crossings by
     embree rays, plus an inside test of the nozzle when the mesh is watertight. Without a mesh nothing collides.
-    Steps between postures on which a timed program had the body touch the part (mark_hits) count as hits."""
+    Steps between postures on which a timed program had the body touch the part (mark_hits) count as hits.
+    What it finds stays valid for the same mesh, cell and placement (fits): one Clearance serves every retime of a
+    part there, so the routes and timed moves an earlier program found are not searched for again."""
 
     def __init__(self, mesh, cell: CellConfig, part_to_base: np.ndarray):
         self.mesh = mesh
@@ -96,11 +98,17 @@ class Clearance:
         self._known: set[bytes] = set()
         self._known_rows: set[bytes] = set()                     # the postures at either end of a marked step
         self.routes: dict = {}                                   # air(): the routes found, by their ends
+        self.timed: dict = {}                                    # retime(): moves timed and checked, by content
+        self.part_to_base = np.array(part_to_base, float)
         self.base_to_part = np.linalg.inv(part_to_base)          # (P, 4, 4), the base at track position 0
         lo, hi = mesh.bounds if mesh is not None else (np.zeros(3), np.zeros(3))
         self.lo = lo - cell.motion.clearance_mm                 # the part's bounding box grown by the clearance
         self.hi = hi + cell.motion.clearance_mm
         self.centre = (lo + hi) / 2
+
+    def fits(self, mesh, cell: CellConfig, part_to_base: np.ndarray) -> bool:
+        """Whether this Clearance is the one for that mesh, cell and placement (P, 4, 4)."""
+        return mesh is self.mesh and cell is self.cell and np.array_equal(part_to_base, self.part_to_base)
 
     def to_part(self, presentation, track_mm) -> np.ndarray:
         """(m, 4, 4) robot base -> part frame for presentations (m,) or one, and track positions (m,)."""
