@@ -26,12 +26,12 @@ import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
+from .motion.route import Clearance
 from .paths import Paths
 from .raster import RasterConfig, face_set_paths, floor_z
 from .raster.passes import even_pitch_mm
 from .raster.regions import corner_components, find_regions, nozzle_clear, perpendicular_basis, sprayable_sides
 from .reach import Reach, extend_reach, reach
-from .motion.route import Clearance
 from .retime import Trajectory, retime, verify
 from .robot.cell import CellConfig
 from .simplify import RdpConfig, simplify
@@ -373,8 +373,7 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
         start = time.perf_counter()
         longer = concat_paths(paths, *added)
         got = robot.reach_program(concat_paths(*added))
-        if clear is None or not clear.fits(mesh, cell, got.part_to_base):  # placed anew: the next pass reuses it
-            clear = Clearance(mesh, cell, got.part_to_base)
+        clear = Clearance.reuse(clear, mesh, cell, got.part_to_base)  # placed anew: kept for the next pass
         timed = retime(longer, got, cell, mesh, clear)
         painted = simulate_trajectory(surface, timed.positions_mm, timed.approach, timed.time_s, timed.spray, sim,
                                       groups=timed.presentation)

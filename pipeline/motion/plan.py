@@ -82,8 +82,7 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None, clear: Clearan
         if len(pc.dense) < 2:
             problems.append(f"path {pc.path}: pose {_pose(rch, pc, 0)} is reachable on its own "
                             f"from presentation {pc.presentation}, with no reachable neighbour; not painted")
-    if clear is None or not clear.fits(mesh, cell, rch.part_to_base):
-        clear = Clearance(mesh, cell, rch.part_to_base)
+    clear = Clearance.reuse(clear, mesh, cell, rch.part_to_base)
     for attempt in range(REPLANS + 1):
         moves, notes, left_out = _plan(rch, cell, clear, paths.n_paths)
         chunks, hits = _time_checked(cell, moves, clear)

@@ -89,7 +89,7 @@ class Clearance:
     """The robot against the part mesh (part frame): link capsules (robot.body) and nozzle segment crossings by
     embree rays, plus an inside test of the nozzle when the mesh is watertight. Without a mesh nothing collides.
     Steps between postures on which a timed program had the body touch the part (mark_hits) count as hits.
-    What it finds stays valid for the same mesh, cell and placement (fits): one Clearance serves every retime of a
+    What it finds stays valid for the same mesh, cell and placement (reuse): one Clearance serves every retime of a
     part there, so the routes and timed moves an earlier program found are not searched for again."""
 
     def __init__(self, mesh, cell: CellConfig, part_to_base: np.ndarray):
@@ -106,9 +106,13 @@ class Clearance:
         self.hi = hi + cell.motion.clearance_mm
         self.centre = (lo + hi) / 2
 
-    def fits(self, mesh, cell: CellConfig, part_to_base: np.ndarray) -> bool:
-        """Whether this Clearance is the one for that mesh, cell and placement (P, 4, 4)."""
-        return mesh is self.mesh and cell is self.cell and np.array_equal(part_to_base, self.part_to_base)
+    @classmethod
+    def reuse(cls, clear: Clearance | None, mesh, cell: CellConfig, part_to_base: np.ndarray) -> Clearance:
+        """`clear` if it is the one for that mesh, cell and placement (P, 4, 4), else a new one."""
+        if (clear is not None and mesh is clear.mesh and cell is clear.cell
+                and np.array_equal(part_to_base, clear.part_to_base)):
+            return clear
+        return cls(mesh, cell, part_to_base)
 
     def to_part(self, presentation, track_mm) -> np.ndarray:
         """(m, 4, 4) robot base -> part frame for presentations (m,) or one, and track positions (m,)."""
