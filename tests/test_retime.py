@@ -178,10 +178,10 @@ def test_the_gun_switches_exactly_where_the_piece_starts_and_no_step_exceeds_the
     duration = 1.0
 
     def linear_move(cell, joints_deg, track_mm, speed_mm_s, optimal=True, monotone=False):
-        def sample(t):   # the TCP travels 1 m/s, so u (m) equals t (s)
+        def sample(t):
             t = np.asarray(t, float)
-            return (np.zeros((len(t), 6)), np.zeros(len(t)), np.zeros((len(t), 3)), np.full(len(t), 1000.0), t)
-        return sample, duration, np.asarray([dt + 0.0005, 0.5, 1.0 - dt - 0.0007])
+            return np.zeros((len(t), 6)), np.zeros(len(t)), np.zeros((len(t), 3)), np.full(len(t), 1000.0)
+        return sample, duration, np.asarray([dt + 0.0005, 0.5, 1.0 - dt - 0.0007])   # when each sample is passed
 
     monkeypatch.setattr(plan_module, "time_move", linear_move)
     move = plan_module._Move("paint", np.zeros((3, 6)), np.zeros(3), 0, 0, 250.0, paint=(0, 2))

@@ -24,7 +24,7 @@ from ..paths import Paths
 from ..reach import Piece, Reach
 from ..robot.body import LINKS
 from ..robot.cell import CellConfig
-from .route import Clearance, air, off_line, run_line
+from .route import Clearance, air, check_direct, off_lines, run_lines
 from .timing import hold, time_move
 from .trajectory import Trajectory
 
@@ -142,16 +142,12 @@ def _plan(rch: Reach, cell: CellConfig, clear: Clearance, n_paths: int):
 
     left_out: list[tuple[int, int]] = []
     here = None              # where the robot is, for way_home (None: at home)
-    for pc in pieces:
+    lines = _piece_lines(cell, clear, pieces)
+    check_direct(cell, clear, _air_ends(pieces, lines, home))
+    for pc, (run_in, run_out, approach, retract, notes) in zip(pieces, lines):
         p, t0, t1 = pc.presentation, float(pc.track_mm[0]), float(pc.track_mm[-1])
-        notes: list[str] = []
-        run_in = _clear_part(clear, run_line(cell, pc.joints_deg[0], pc.joints_deg[1], m.run_in_mm), p, t0)[::-1]
-        run_out = _clear_part(clear, run_line(cell, pc.joints_deg[-1], pc.joints_deg[-2], m.run_in_mm), p, t1)
         stroke = np.concatenate([run_in[:-1], pc.joints_deg, run_out[1:]])
         stroke_track = np.concatenate([np.full(len(run_in) - 1, t0), pc.track_mm, np.full(len(run_out) - 1, t1)])
-        approach = _clear_part(clear, off_line(cell, stroke[0], m.approach_mm, pc.path, "approach", notes), p,
-                               t0)[::-1]
-        retract = _clear_part(clear, off_line(cell, stroke[-1], m.retract_mm, pc.path, "retract", notes), p, t1)
         # In: from here, or else home first (the clear way back) and in from there.
         route_in = None if p != pres or here is None else air(cell, clear, q, approach[0], p, track, t0)
         via_home = route_in is None
@@ -188,13 +184,54 @@ def _plan(rch: Reach, cell: CellConfig, clear: Clearance, n_paths: int):
     return moves, problems, tuple(left_out)
 
 
-def _clear_part(clear: Clearance, joints_deg: np.ndarray, presentation: int, track_mm: float) -> np.ndarray:
-    """The line (m, 6) from its first posture up to the sample before the robot body would touch the part (the
-    run-in, run-out, approach or retract is shortened there; the air move that follows is routed around)."""
-    if clear.mesh is None or len(joints_deg) < 2:
-        return joints_deg
-    hits = clear.way_hits(joints_deg, presentation, track_mm)[1:]
-    return joints_deg[:1 + (int(np.argmax(hits)) if hits.any() else len(hits))]
+def _piece_lines(cell: CellConfig, clear: Clearance, pieces: list[Piece]) -> list[tuple]:
+    """Per piece (solved for all at once): the run-in (ending at the piece's first posture), the run-out, the
+    approach (ending where the run-in starts) and the retract (from the run-out's end), joints (m, 6) each, every
+    one cut short at the sample before the robot body would touch the part (the air move that follows is routed
+    around), and notes on lines the robot's limits shortened."""
+    if not pieces:
+        return []
+    m = cell.motion
+    pres = [pc.presentation for pc in pieces]
+    t0 = [float(pc.track_mm[0]) for pc in pieces]
+    t1 = [float(pc.track_mm[-1]) for pc in pieces]
+
+    def cut(moves, tracks):
+        hits = clear.way_hits_each(moves, pres, tracks)
+        return [q[:1 + (int(np.argmax(h[1:])) if h[1:].any() else len(h) - 1)] for q, h in zip(moves, hits)]
+
+    run_in = cut(run_lines(cell, np.stack([pc.joints_deg[0] for pc in pieces]),
+                           np.stack([pc.joints_deg[1] for pc in pieces]), m.run_in_mm), t0)
+    run_out = cut(run_lines(cell, np.stack([pc.joints_deg[-1] for pc in pieces]),
+                            np.stack([pc.joints_deg[-2] for pc in pieces]), m.run_in_mm), t1)
+    approach, got_in = off_lines(cell, np.stack([q[-1] for q in run_in]), m.approach_mm)
+    retract, got_out = off_lines(cell, np.stack([q[-1] for q in run_out]), m.retract_mm)
+    approach, retract = cut(approach, t0), cut(retract, t1)
+    out = []
+    for k, pc in enumerate(pieces):
+        notes = [f"path {pc.path}: {what} shortened to {got:.0f} mm of {want:g} mm (robot limits)"
+                 for what, got, want in (("approach", got_in[k], m.approach_mm), ("retract", got_out[k], m.retract_mm))
+                 if want > 0 and got < want - 1.0]
+        out.append((run_in[k][::-1], run_out[k], approach[k][::-1], retract[k], notes))
+    return out
+
+
+def _air_ends(pieces: list[Piece], lines: list[tuple], home: np.ndarray) -> list[tuple]:
+    """The air moves _plan will most likely ask for, (from, to, presentation, track from, track to) each: from one
+    piece's retract to the next one's approach in the same presentation, from home to the first piece of a
+    presentation and from its last one home."""
+    out = []
+    for k, (pc, ln) in enumerate(zip(pieces, lines)):
+        prev = pieces[k - 1] if k else None
+        t_prev = float(prev.track_mm[-1]) if prev is not None else 0.0
+        p, t0, t1 = pc.presentation, float(pc.track_mm[0]), float(pc.track_mm[-1])
+        if prev is not None and prev.presentation == p:
+            out.append((lines[k - 1][3][-1], ln[2][0], p, t_prev, t0))
+        else:
+            out.append((home, ln[2][0], p, t_prev, t0))
+        if k == len(pieces) - 1 or pieces[k + 1].presentation != p:
+            out.append((ln[3][-1], home, p, t1, t1))
+    return out
 
 
 def _time_checked(cell: CellConfig, moves: list[_Move], clear: Clearance):
@@ -236,7 +273,7 @@ def _mark_hit_steps(moves: list[_Move], chunks: list[dict], hits: list[np.ndarra
         bad = h.any(1)
         if mv.kind == "wait" or len(mv.joints_deg) < 2 or not bad.any():
             continue
-        steps = np.clip(np.searchsorted(c["u_at"], c["u"][bad], side="right") - 1, 0, len(mv.joints_deg) - 2)
+        steps = np.clip(np.searchsorted(c["t_at"], c["t"][bad], side="right") - 1, 0, len(mv.joints_deg) - 2)
         new += clear.mark_hits(mv.joints_deg, mv.track_mm, mv.presentation, np.unique(steps))
     return new
 
@@ -277,19 +314,16 @@ def _timed(cell: CellConfig, mv: _Move, monotone: bool = False) -> dict:
     apart and exactly where the gun switches on and off; joints q, track, TCP xyz (cell frame), speed, spray, path id
     and presentation per sample, and the duration."""
     if mv.kind == "wait":
-        fn, duration, u_at = hold(cell, mv.joints_deg[0], float(mv.track_mm[0])), mv.wait_s, None
+        fn, duration, t_at = hold(cell, mv.joints_deg[0], float(mv.track_mm[0])), mv.wait_s, None
     else:
-        fn, duration, u_at = time_move(cell, mv.joints_deg, mv.track_mm, mv.speed_mm_s, optimal=mv.kind == "paint",
+        fn, duration, t_at = time_move(cell, mv.joints_deg, mv.track_mm, mv.speed_mm_s, optimal=mv.kind == "paint",
                                        monotone=monotone)
     dt = cell.motion.sample_dt_s
     n = max(1, int(np.ceil(duration / dt)))
     ts = np.linspace(0.0, duration, n + 1) if duration > 0 else np.zeros(1)
     spray = np.zeros(len(ts), bool)
     if mv.paint is not None and duration > 0:
-        # times where the TCP arc length passes the piece's first and last sample: sampled exactly
-        fine = np.linspace(0.0, duration, 4 * n + 1)
-        u_fine = np.maximum.accumulate(fn(fine)[4])
-        on, off = np.interp([u_at[mv.paint[0]], u_at[mv.paint[1]]], u_fine, fine)
+        on, off = t_at[mv.paint[0]], t_at[mv.paint[1]]       # the piece's first and last sample: sampled exactly
         # a switch time splits a step (steps stay <= dt); a sample within 1 ms of it moves onto it where the steps
         # either side stay <= dt
         for switch in (on, off):
@@ -303,9 +337,9 @@ def _timed(cell: CellConfig, mv: _Move, monotone: bool = False) -> dict:
                     ts = np.sort(np.r_[ts, switch])
         on, off = ts[int(np.argmin(np.abs(ts - on)))], ts[int(np.argmin(np.abs(ts - off)))]
         spray = (ts >= on - 1e-9) & (ts <= off + 1e-9)
-    q, track, xyz, speed, u = fn(ts)
+    q, track, xyz, speed = fn(ts)
     return dict(t=ts, q=q, track=track, xyz=xyz, speed=speed, spray=spray, path=np.where(spray, mv.path_id, -1),
-                pres=np.full(len(ts), mv.presentation), duration=duration, u=u, u_at=u_at)
+                pres=np.full(len(ts), mv.presentation), duration=duration, t_at=t_at)
 
 
 def _final_check(clear: Clearance, q, track, pres, spray, path, hits, rch: Reach, positions, problems: list) -> None:
@@ -314,16 +348,17 @@ def _final_check(clear: Clearance, q, track, pres, spray, path, hits, rch: Reach
     approach, retract), and the link."""
     if clear.mesh is None:
         return
-    for p in np.unique(pres):
-        for painting in (False, True):
-            idx = np.flatnonzero((pres == p) & (spray == painting))
-            if len(idx) == 0:
-                continue
-            runs = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
-            bad = sum(int(clear.crossings(clear.nozzles(q[r], p, track[r])).sum()) for r in runs)
-            if bad:
-                problems.append(f"presentation {p}: the nozzle is inside or crosses the part at {bad} "
-                                f"{'painting' if painting else 'air, approach or retract'} samples")
+    nozzles = clear.nozzles(q, pres, track)
+    # runs of consecutive samples in one presentation with the gun on, or off
+    runs = np.split(np.arange(len(q)), np.flatnonzero((np.diff(pres) != 0) | (np.diff(spray) != 0)) + 1)
+    bad = {}
+    for r, c in zip(runs, clear.crossings_each([nozzles[r] for r in runs])):
+        key = (int(pres[r[0]]), bool(spray[r[0]]))
+        bad[key] = bad.get(key, 0) + int(c.sum())
+    for (p, painting), n in sorted(bad.items()):
+        if n:
+            problems.append(f"presentation {p}: the nozzle is inside or crosses the part at {n} "
+                            f"{'painting' if painting else 'air, approach or retract'} samples")
     bad = np.flatnonzero(hits.any(1))
     for run in np.split(bad, np.flatnonzero(np.diff(bad) > 1) + 1) if len(bad) else []:
         link = LINKS[int(np.argmax(hits[run].any(0)))]

@@ -21,48 +21,58 @@ from ..robot.ik import nearest
 AIR_JOINT_STEP_DEG = 1.0   # joint step of the joint-space sampling of air moves
 
 
-def _translate_z(T: np.ndarray, d_mm: float) -> np.ndarray:
-    out = T.copy()
-    out[:3, 3] = T[:3, 3] + d_mm * T[:3, 2]
+def lines(cell: CellConfig, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray) -> list[np.ndarray]:
+    """Joints (m_i, 6) of Cartesian TCP lines T0[i] -> T1[i] (k, 4, 4) (robot base frame; the orientation of T0[i]
+    kept) from postures q0 (k, 6), sampled every grid_mm at most; each as far as the robot gets continuously within
+    its limits (>= 1 sample). Solved in one IK call."""
+    step = T1[:, :3, 3] - T0[:, :3, 3]
+    n = np.maximum(1, np.ceil(np.linalg.norm(step, axis=1) / cell.motion.grid_mm - 1e-9).astype(int))
+    owner = np.repeat(np.arange(len(n)), n + 1)
+    frac = np.arange(len(owner)) - np.repeat(np.cumsum(n + 1) - (n + 1), n + 1)
+    poses = T0[owner].copy()
+    poses[:, :3, 3] += (frac / n[owner])[:, None] * step[owner]
+    q, gap = nearest(cell.robot, cell.flange_to_tcp(), poses, q0[owner])
+    out = []
+    for k, (qk, gk) in enumerate(zip(np.split(q, np.cumsum(n + 1)[:-1]), np.split(gap, np.cumsum(n + 1)[:-1]))):
+        qk[0] = q0[k]
+        steps = np.abs(np.diff(qk, axis=0)).max(1)
+        bad = np.flatnonzero(~np.isfinite(gk[1:]) | (steps > MAX_STEP_DEG)) + 1
+        out.append(qk[:bad[0]] if len(bad) else qk)
     return out
 
 
 def line(cell: CellConfig, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray) -> np.ndarray:
-    """Joints (m, 6) of a Cartesian TCP line T0 -> T1 (robot base frame; the orientation of T0 kept) from posture
-    q0, sampled every grid_mm at most; as far as the robot gets continuously within its limits (>= 1 sample)."""
-    step = T1[:3, 3] - T0[:3, 3]
-    n = max(1, int(np.ceil(np.linalg.norm(step) / cell.motion.grid_mm - 1e-9)))
-    poses = np.repeat(T0[None], n + 1, axis=0)
-    poses[:, :3, 3] += np.linspace(0.0, 1.0, n + 1)[:, None] * step
-    q, gap = nearest(cell.robot, cell.flange_to_tcp(), poses, q0)
-    q[0] = q0
-    steps = np.r_[0.0, np.abs(np.diff(q, axis=0)).max(1)]
-    bad = np.flatnonzero(~np.isfinite(gap[1:]) | (steps[1:] > MAX_STEP_DEG)) + 1
-    return q[:bad[0]] if len(bad) else q
+    """One line of `lines`: joints (m, 6) from posture q0 (6,), T0 -> T1 (4, 4)."""
+    return lines(cell, q0[None], T0[None], T1[None])[0]
 
 
-def off_line(cell: CellConfig, q: np.ndarray, distance_mm: float, path: int, what: str, problems: list):
-    """Joints (m, 6) backing off distance_mm along the spray axis from posture q (as far as the robot gets)."""
+def off_lines(cell: CellConfig, q: np.ndarray, distance_mm: float) -> tuple[list[np.ndarray], np.ndarray]:
+    """Joints (m_i, 6) backing off distance_mm along the spray axis from each posture q (k, 6), as far as the robot
+    gets, and how far (k,) mm each got."""
     if distance_mm <= 0:
-        return q[None]
-    T = cell.tcp_poses(q)[0]
-    out = line(cell, q, T, _translate_z(T, -distance_mm))
-    got = float(np.linalg.norm(cell.tcp_poses(out[-1])[0, :3, 3] - T[:3, 3]))
-    if got < distance_mm - 1.0:
-        problems.append(f"path {path}: {what} shortened to {got:.0f} mm of {distance_mm:g} mm (robot limits)")
-    return out
-
-
-def run_line(cell: CellConfig, q_end: np.ndarray, q_inner: np.ndarray, distance_mm: float) -> np.ndarray:
-    """Joints (m, 6) of the run-out continuing the TCP line q_inner -> q_end for distance_mm past q_end (the
-    run-in, reversed, when q_end is a piece's first posture and q_inner its second), same orientation."""
-    T, Ti = cell.tcp_poses(np.stack([q_end, q_inner]))
-    d = T[:3, 3] - Ti[:3, 3]
-    if distance_mm <= 0 or np.linalg.norm(d) < 1e-6:
-        return q_end[None]
+        return [qi[None] for qi in q], np.zeros(len(q))
+    T = cell.tcp_poses(q)
     T1 = T.copy()
-    T1[:3, 3] += distance_mm * d / np.linalg.norm(d)
-    return line(cell, q_end, T, T1)
+    T1[:, :3, 3] -= distance_mm * T[:, :3, 2]
+    out = lines(cell, q, T, T1)
+    got = np.linalg.norm(cell.tcp_poses(np.stack([o[-1] for o in out]))[:, :3, 3] - T[:, :3, 3], axis=1)
+    return out, got
+
+
+def run_lines(cell: CellConfig, q_end: np.ndarray, q_inner: np.ndarray, distance_mm: float) -> list[np.ndarray]:
+    """Joints (m_i, 6) of the run-outs continuing the TCP lines q_inner[i] -> q_end[i] (k, 6) for distance_mm past
+    q_end[i] (run-ins, reversed, when q_end are pieces' first postures and q_inner their second), same orientation."""
+    T, Ti = cell.tcp_poses(q_end), cell.tcp_poses(q_inner)
+    d = T[:, :3, 3] - Ti[:, :3, 3]
+    length = np.linalg.norm(d, axis=1)
+    out = [qi[None] for qi in q_end]
+    go = np.flatnonzero((length >= 1e-6) & (distance_mm > 0))
+    if len(go):
+        T1 = T[go].copy()
+        T1[:, :3, 3] += distance_mm * d[go] / length[go, None]
+        for k, qk in zip(go, lines(cell, q_end[go], T[go], T1)):
+            out[k] = qk
+    return out
 
 
 def joint_move(cell: CellConfig, qa: np.ndarray, qb: np.ndarray, ta: float = 0.0, tb: float = 0.0):
@@ -144,22 +154,29 @@ class Clearance:
 
     def crossings(self, points: np.ndarray) -> np.ndarray:
         """(m, 3) nozzle polyline in the part frame -> (m,) bool: point inside, or the segment ending there crosses."""
-        bad = np.zeros(len(points), bool)
-        if self.mesh is None or len(points) == 0:
-            return bad
-        if self.mesh.is_watertight:
-            bad |= self.mesh.contains(points)
+        return self.crossings_each([points])[0]
+
+    def crossings_each(self, polylines: list) -> list[np.ndarray]:
+        """crossings of several polylines (m_i, 3) in one ray query."""
+        out = [np.zeros(len(p), bool) for p in polylines]
+        if self.mesh is None or not polylines:
+            return out
+        points = np.concatenate(polylines)
+        bad = self.mesh.contains(points) if self.mesh.is_watertight and len(points) else np.zeros(len(points), bool)
         if len(points) > 1:
             d = np.diff(points, axis=0)
             length = np.linalg.norm(d, axis=1)
-            use = length > 1e-9
+            first = np.cumsum([len(p) for p in polylines])[:-1]
+            within = np.ones(len(d), bool)
+            within[first[(first > 0) & (first < len(points))] - 1] = False    # no segment between two polylines
+            use = (length > 1e-9) & within
             if use.any():
                 org, dirs = points[:-1][use], d[use] / length[use, None]
                 loc, ray, _ = self.mesh.ray.intersects_location(org, dirs, multiple_hits=False)
                 if len(ray):
                     crossing = np.linalg.norm(loc - org[ray], axis=1) <= length[use][ray]
                     bad[1:][np.flatnonzero(use)[ray[crossing]]] = True
-        return bad
+        return np.split(bad, np.cumsum([len(p) for p in polylines])[:-1])
 
     def link_hits(self, joints_deg: np.ndarray, presentation, track_mm=0.0) -> np.ndarray:
         """(m, 6) -> (m, 4) bool per link of robot.body.LINKS touching the part."""
@@ -181,26 +198,47 @@ class Clearance:
         """(m, 6) postures of a move -> (m,) bool: the robot body touches the part at that posture or on the way to
         it from the one before (checked at the postures robot.body.fill_steps puts between them, which the move's
         timing passes through, and by the steps marked). known_only: the marked steps alone."""
-        track = np.broadcast_to(np.asarray(track_mm, float), len(joints_deg))
-        out = np.zeros(len(joints_deg), bool)
+        return self.way_hits_each([joints_deg], [presentation], [track_mm], known_only)[0]
+
+    def way_hits_each(self, moves: list, presentations, tracks, known_only: bool = False) -> list[np.ndarray]:
+        """way_hits of several moves (joints (m_i, 6), presentation, track (m_i,) or one) in one body check."""
+        tracks = [np.broadcast_to(np.asarray(t, float), len(q)) for q, t in zip(moves, tracks)]
+        out = [np.zeros(len(q), bool) for q in moves]
         if self.mesh is None:
             return out
-        if self._known and len(joints_deg) > 1:
-            rows = _rows(joints_deg, track, presentation)
-            member = np.array([row.tobytes() in self._known_rows for row in rows])
-            for k in np.flatnonzero(member[:-1] & member[1:]):
-                out[k + 1] = _step_key(rows[k], rows[k + 1]) in self._known
+        if self._known:
+            for q, t, p, o in zip(moves, tracks, presentations, out):
+                if len(q) > 1:
+                    rows = _rows(q, t, p)
+                    member = np.array([row.tobytes() in self._known_rows for row in rows])
+                    for k in np.flatnonzero(member[:-1] & member[1:]):
+                        o[k + 1] = _step_key(rows[k], rows[k + 1]) in self._known
         if known_only:
             return out
-        q, t, at = fill_steps(joints_deg, track)
-        hit = self.link_hits(q, presentation, t).any(1)
-        return out | (np.logical_or.reduceat(hit, np.r_[0, at[:-1] + 1]) if len(at) > 1 else hit[at])
+        filled = [fill_steps(q, t) for q, t in zip(moves, tracks)]
+        hit = self.link_hits(np.concatenate([f[0] for f in filled]),
+                             np.concatenate([np.full(len(f[0]), p) for f, p in zip(filled, presentations)]),
+                             np.concatenate([f[1] for f in filled])).any(1)
+        for o, (_, _, at), h in zip(out, filled, np.split(hit, np.cumsum([len(f[0]) for f in filled])[:-1])):
+            o |= np.logical_or.reduceat(h, np.r_[0, at[:-1] + 1]) if len(at) > 1 else h[at]
+        return out
 
     def move_hits(self, joints_deg: np.ndarray, presentation: int, track_mm=0.0) -> bool:
+        """Whether a move (m, 6) puts the robot body into the part or the nozzle across its surface."""
+        return bool(self.moves_hit([joints_deg], [presentation], [track_mm])[0])
+
+    def moves_hit(self, moves: list, presentations, tracks) -> np.ndarray:
+        """move_hits of several moves (joints (m_i, 6), presentation, track (m_i,) or one) -> (k,) bool, in one
+        body check and one ray query."""
         if self.mesh is None:
-            return False
-        return bool(self.crossings(self.nozzles(joints_deg, presentation, track_mm)).any()
-                    or self.way_hits(joints_deg, presentation, track_mm).any())
+            return np.zeros(len(moves), bool)
+        tracks = [np.broadcast_to(np.asarray(t, float), len(q)) for q, t in zip(moves, tracks)]
+        at = np.cumsum([len(q) for q in moves])[:-1]
+        nozzles = self.nozzles(np.concatenate(moves), np.repeat(presentations, [len(q) for q in moves]),
+                               np.concatenate(tracks))
+        nozzles = self.crossings_each(np.split(nozzles, at))
+        ways = self.way_hits_each(moves, presentations, tracks)
+        return np.array([c.any() or w.any() for c, w in zip(nozzles, ways)], bool)
 
 
 def _lift(cell: CellConfig, clear: Clearance, q: np.ndarray, presentation: int, track: float) -> np.ndarray:
@@ -273,6 +311,19 @@ def _around(cell, clear, qa, qb, presentation, track, depth=3) -> list[np.ndarra
     first = _around(cell, clear, qa, qm, presentation, track, depth - 1)
     second = _around(cell, clear, qm, qb, presentation, track, depth - 1) if first is not None else None
     return None if second is None else first + second
+
+
+def check_direct(cell: CellConfig, clear: Clearance, ends: list[tuple]) -> None:
+    """The direct joint moves of air() calls to come (ends: (qa, qb, presentation, ta, tb) each) checked in one
+    go; those clear of the part are kept as their routes, so that air() only searches for the others."""
+    ends = [e for e in ends if (e[0].tobytes(), e[1].tobytes(), *e[2:]) not in clear.routes]
+    if clear.mesh is None or not ends:
+        return
+    direct = [joint_move(cell, qa, qb, ta, tb) for qa, qb, _, ta, tb in ends]
+    hit = clear.moves_hit([q for q, _ in direct], [e[2] for e in ends], [t for _, t in direct])
+    for (qa, qb, presentation, ta, tb), legs, h in zip(ends, direct, hit):
+        if not h:
+            clear.routes[(qa.tobytes(), qb.tobytes(), presentation, ta, tb)] = [legs]
 
 
 def air(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, presentation: int, ta: float,

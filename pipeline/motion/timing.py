@@ -24,18 +24,18 @@ logging.getLogger("toppra").setLevel(logging.ERROR)
 # corners and near the wrist singularity (measured on the cuboid bench and a real container mesh). So: GRID_DENSITY
 # gridpoints per grid_mm of path, at least one per GRID_JOINT_DEG of joint motion, and intervals where a limit is
 # still exceeded between gridpoints are split in 4 and toppra rerun, up to REFINE_ROUNDS times.
-GRID_DENSITY = 2
-GRID_JOINT_DEG = 0.5
+GRID_DENSITY = 1
+GRID_JOINT_DEG = 1.0
 REFINE_ROUNDS = 3
 PROFILE_MARGIN = 0.97      # _profile's limits hold at gridpoints; this keeps them between gridpoints too
 CURVATURE_SHARES = (0.1, 0.3, 0.5, 0.7, 0.9)   # _profile: shares of an acceleration limit left to the curvature
 
 
 def hold(cell: CellConfig, q_deg: np.ndarray, track_mm: float = 0.0):
-    """t -> (joints_deg, track_mm, tcp_cell_mm, speed_mm_s, u_m) of the robot standing still at q_deg."""
+    """t -> (joints_deg, track_mm, tcp_cell_mm, speed_mm_s) of the robot standing still at q_deg."""
     xyz = cell.tcp_poses(q_deg, [track_mm])[0, :3, 3]
     return lambda t: (np.tile(q_deg, (len(t), 1)), np.full(len(t), track_mm), np.tile(xyz, (len(t), 1)),
-                      np.zeros(len(t)), np.zeros(len(t)))
+                      np.zeros(len(t)))
 
 
 def _subdivide(points: np.ndarray, parts: np.ndarray) -> np.ndarray:
@@ -159,28 +159,27 @@ class _TimingPath:
                                    [cell.motion.cartesian_accel_mm_s2 / 1000.0] * 3, [big],
                                    [cell.track.acceleration_mm_s2 / 1000.0] if self.with_track else []])
         self.cap = speed_mm_s / 1000.0
-        self.u_given = u[np.cumsum(keep) - 1][given]
+        self.s_given = s[np.cumsum(keep) - 1][given]
         # (TCP travel, not s: s also counts joint travel, which would add a gridpoint to nearly every 10 mm step)
         per_knot = np.maximum(np.ceil(np.diff(u) * 1000.0 * GRID_DENSITY / cell.motion.grid_mm - 1e-6),
                               np.ceil(np.degrees(np.abs(np.diff(q, axis=0)).max(1)) / GRID_JOINT_DEG)).astype(int)
         self.grid = _subdivide(s, np.maximum(per_knot, 1))
 
     def sampler(self, channels_of_t, duration: float):
-        """t -> (joints_deg, track_mm, tcp_cell_mm, speed_mm_s, u_m), given t -> the channels and their rates."""
+        """t -> (joints_deg, track_mm, tcp_cell_mm, speed_mm_s), given t -> the channels and their rates."""
         def sample(t):
             t = np.clip(t, 0.0, duration)
             pos, rate = channels_of_t(t)
             track = pos[:, 10] * 1000.0 if self.with_track else np.full(len(t), self.fixed_track)
-            return (np.degrees(pos[:, :6]), track, pos[:, 6:9] * 1000.0,
-                    np.linalg.norm(rate[:, 6:9], axis=1) * 1000.0, pos[:, 9])
+            return np.degrees(pos[:, :6]), track, pos[:, 6:9] * 1000.0, np.linalg.norm(rate[:, 6:9], axis=1) * 1000.0
         return sample
 
 
 def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, speed_mm_s: float,
               optimal: bool = True, monotone: bool = False):
     """Time one rest-to-rest move (joints (m, 6) deg, track positions (m,) mm). Returns a function
-    t -> (joints_deg, track_mm, tcp_cell_mm, speed_mm_s, u_m), the duration (s) and u_m (m,), the TCP arc length (m)
-    at each given sample (to find where a stretch of the move starts and ends). The path parameter s grows smoothly
+    t -> (joints_deg, track_mm, tcp_cell_mm, speed_mm_s), the duration (s) and t_at (m,), the time (s) at which each
+    given sample is passed (where a stretch of the move starts and ends). The path parameter s grows smoothly
     with the TCP travel (m) and the joint travel (0.05 m per radian), so that every sample advances it and it has no
     kinks (a kink would be a corner for the spline).
 
@@ -209,12 +208,17 @@ def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, sp
 
 def _const_accel(mv: _TimingPath, grid: np.ndarray, sd: np.ndarray):
     """The timed move of a speed profile: path speeds sd (G,) at the gridpoints (G,), constant path acceleration
-    between them (as toppra's ParametrizeConstAccel). Returns (sampler, duration, u_m) as time_move."""
+    between them (as toppra's ParametrizeConstAccel). Returns (sampler, duration, t_at) as time_move."""
     sd = np.maximum(sd, 0.0)
     x, step = sd ** 2, np.diff(grid)
     sdd = (x[1:] - x[:-1]) / (2 * step)
     t_grid = np.r_[0.0, np.cumsum(2 * step / np.maximum(sd[:-1] + sd[1:], 1e-12))]
     duration = float(t_grid[-1])
+    # the time each given sample is passed: s - g = sd tau + sdd tau^2 / 2 solved for tau >= 0 within its interval
+    k = np.clip(np.searchsorted(grid, mv.s_given, side="right") - 1, 0, len(step) - 1)
+    ahead = np.maximum(mv.s_given - grid[k], 0.0)
+    root = np.sqrt(np.maximum(sd[k] ** 2 + 2 * sdd[k] * ahead, 0.0))
+    t_at = t_grid[k] + np.where(ahead > 0, 2 * ahead / np.maximum(sd[k] + root, 1e-12), 0.0)
 
     def channels(t):
         i = np.clip(np.searchsorted(t_grid, t, side="right") - 1, 0, len(step) - 1)
@@ -223,7 +227,7 @@ def _const_accel(mv: _TimingPath, grid: np.ndarray, sd: np.ndarray):
         rate = np.maximum(sd[i] + sdd[i] * tau, 0.0)
         return mv.path(s), mv.path(s, 1) * rate[:, None]
 
-    return mv.sampler(channels, duration), duration, mv.u_given
+    return mv.sampler(channels, duration), duration, np.minimum(t_at, duration)
 
 
 def _profile(mv: _TimingPath):

@@ -61,7 +61,7 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
 
     # TCP in the robot base frame per presentation, the track following the gun.
     track = np.zeros((n_pres, n_dense))
-    tcp_robot = np.einsum("pij,njk->pnik", part_to_base, tcp_part)
+    tcp_robot = part_to_base[:, None] @ tcp_part[None]                                  # (Pp, D, 4, 4)
     if cell.track is not None:
         for p in range(n_pres):
             track[p] = cell.track.follow(tcp_robot[p, :, :3, 3], d_path, cell.motion.grid_mm)

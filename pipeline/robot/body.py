@@ -96,5 +96,6 @@ def body_hits(robot: RobotModel, flange_to_nozzle: np.ndarray, mesh, joints_deg:
     """(n, 6) joints, (n, 4, 4) or (4, 4) robot base -> part frame -> (n, 4) bool hits per link of LINKS."""
     seg = link_segments(robot, joints_deg, flange_to_nozzle)
     T = np.broadcast_to(base_to_part, (len(seg), 4, 4))
-    seg = np.einsum("nij,nlkj->nlki", T[:, :3, :3], seg) + T[:, None, None, :3, 3]
+    n, L = seg.shape[:2]
+    seg = (seg.reshape(n, 2 * L, 3) @ np.swapaxes(T[:, :3, :3], -1, -2)).reshape(seg.shape) + T[:, None, None, :3, 3]
     return capsule_hits(mesh, seg)
