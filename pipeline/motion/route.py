@@ -204,7 +204,7 @@ class Clearance:
         """way_hits of several moves (joints (m_i, 6), presentation, track (m_i,) or one) in one body check."""
         tracks = [np.broadcast_to(np.asarray(t, float), len(q)) for q, t in zip(moves, tracks)]
         out = [np.zeros(len(q), bool) for q in moves]
-        if self.mesh is None:
+        if self.mesh is None or not moves:
             return out
         if self._known:
             for q, t, p, o in zip(moves, tracks, presentations, out):
@@ -230,7 +230,7 @@ class Clearance:
     def moves_hit(self, moves: list, presentations, tracks) -> np.ndarray:
         """move_hits of several moves (joints (m_i, 6), presentation, track (m_i,) or one) -> (k,) bool, in one
         body check and one ray query."""
-        if self.mesh is None:
+        if self.mesh is None or not moves:
             return np.zeros(len(moves), bool)
         tracks = [np.broadcast_to(np.asarray(t, float), len(q)) for q, t in zip(moves, tracks)]
         at = np.cumsum([len(q) for q in moves])[:-1]
@@ -369,7 +369,7 @@ def _route(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, p
             legs = legs_a + [(leg, np.full(len(leg), tb)) for leg in before + legs + after] + \
                 [(up_b, np.full(len(up_b), tb))]
             legs = [leg for leg in legs if len(leg[0]) > 1]
-            if not any(clear.move_hits(q, presentation, t) for q, t in legs):
+            if not clear.moves_hit([q for q, _ in legs], [presentation] * len(legs), [t for _, t in legs]).any():
                 return legs
     if tb != ta:             # the lifted gun would sweep along the part: park at home for the ride along the track
         there = _around(cell, clear, up_a[-1], home, presentation, ta)
@@ -379,7 +379,7 @@ def _route(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, p
                     + [joint_move(cell, home, home, ta, tb)] + [(leg, np.full(len(leg), tb)) for leg in back]
                     + [(up_b, np.full(len(up_b), tb))])
             legs = [leg for leg in legs if len(leg[0]) > 1]
-            if not any(clear.move_hits(q, presentation, t) for q, t in legs):
+            if not clear.moves_hit([q for q, _ in legs], [presentation] * len(legs), [t for _, t in legs]).any():
                 return legs
     return None
 

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import functools
 import logging
+import math
 
+import numba
 import numpy as np
 import toppra as ta
 import toppra.algorithm as talgo
@@ -108,9 +110,12 @@ class _SplinePath(ta.interpolator.AbstractGeometricPath):
     where the steps are uneven, e.g. the wrist near its singularity)."""
 
     def __init__(self, s: np.ndarray, channels: np.ndarray, monotone: bool = False):
-        from scipy.interpolate import CubicSpline, PchipInterpolator
+        from scipy.interpolate import CubicSpline, PchipInterpolator, make_interp_spline
 
-        self._f = PchipInterpolator(s, channels, axis=0) if monotone else CubicSpline(s, channels, axis=0)
+        if monotone:
+            self._f = PchipInterpolator(s, channels, axis=0)
+        else:   # the same not-a-knot spline as CubicSpline, built in half the time; CubicSpline for < 4 samples
+            self._f = make_interp_spline(s, channels, k=3, axis=0) if len(s) >= 4 else CubicSpline(s, channels, axis=0)
         self._interval = np.array([s[0], s[-1]])
         self._dof = channels.shape[1]
 
@@ -124,6 +129,21 @@ class _SplinePath(ta.interpolator.AbstractGeometricPath):
     @property
     def path_interval(self):
         return self._interval
+
+
+@functools.lru_cache(maxsize=16)
+def _limits(cell: CellConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity and acceleration limits per channel of a _TimingPath (rad, m; read-only): the joints' own, the
+    Cartesian acceleration on x, y, z, none (a large value) on the others, the track's."""
+    big = 1e3
+    track = cell.track is not None
+    vel = np.concatenate([np.radians(np.asarray(cell.robot.velocity_deg_s)), [big] * 4,
+                          [cell.track.velocity_mm_s / 1000.0] if track else []])
+    acc = np.concatenate([np.radians(np.asarray(cell.robot.acceleration_deg_s2)),
+                          [cell.motion.cartesian_accel_mm_s2 / 1000.0] * 3, [big],
+                          [cell.track.acceleration_mm_s2 / 1000.0] if track else []])
+    vel.flags.writeable = acc.flags.writeable = False
+    return vel, acc
 
 
 class _TimingPath:
@@ -152,12 +172,7 @@ class _TimingPath:
         channels = [q, xyz, u[:, None]] + ([tr[:, None]] if self.with_track else [])
         self.s = s
         self.path = _SplinePath(s, np.concatenate(channels, axis=1), monotone)
-        big = 1e3
-        self.vel = np.concatenate([np.radians(np.asarray(cell.robot.velocity_deg_s)), [big] * 4,
-                                   [cell.track.velocity_mm_s / 1000.0] if self.with_track else []])
-        self.acc = np.concatenate([np.radians(np.asarray(cell.robot.acceleration_deg_s2)),
-                                   [cell.motion.cartesian_accel_mm_s2 / 1000.0] * 3, [big],
-                                   [cell.track.acceleration_mm_s2 / 1000.0] if self.with_track else []])
+        self.vel, self.acc = _limits(cell)
         self.cap = speed_mm_s / 1000.0
         self.s_given = s[np.cumsum(keep) - 1][given]
         # (TCP travel, not s: s also counts joint travel, which would add a gridpoint to nearly every 10 mm step)
@@ -231,32 +246,61 @@ def _const_accel(mv: _TimingPath, grid: np.ndarray, sd: np.ndarray):
 
 
 def _profile(mv: _TimingPath):
-    """A rest-to-rest profile under limits that each hold on their own (vectorised, no LP): at every gridpoint the
-    speed keeps every velocity within its limit and the TCP within its cap while using at most a share of each
-    acceleration limit on the path's curvature, and the acceleration along the path uses the rest; the fastest
-    speed profile under both follows from one forward and one backward pass (running minima), constant acceleration
-    between gridpoints as in toppra's ParametrizeConstAccel. The fastest over CURVATURE_SHARES is kept."""
+    """A rest-to-rest profile under limits that each hold on their own (no LP): at every gridpoint the speed keeps
+    every velocity within its limit and the TCP within its cap while using at most a share of each acceleration
+    limit on the path's curvature, and the acceleration along the path uses the rest; the fastest speed profile
+    under both follows from one forward and one backward pass, constant acceleration between gridpoints as in
+    toppra's ParametrizeConstAccel. The fastest over CURVATURE_SHARES is kept."""
     g = mv.grid
-    d1, d2 = mv.path(g, 1), np.abs(mv.path(g, 2))
-    tcp = np.linalg.norm(d1[:, 6:9], axis=1)
-    d1 = np.abs(d1)
-    axes = np.delete(np.arange(d1.shape[1]), [6, 7, 8, 9])                    # joints and the track
-    acc_axes = np.delete(np.arange(d1.shape[1]), 9)                           # all but u
-    step = np.diff(g)
-    share = np.asarray(CURVATURE_SHARES)[:, None, None]                      # (C, 1, 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sd_vel = np.minimum((mv.vel[axes] / d1[:, axes]).min(1), mv.cap / tcp)
-        sd_curv = np.sqrt(share * mv.acc[acc_axes] / d2[:, acc_axes]).min(2)  # (C, G)
-        x_max = (PROFILE_MARGIN * np.minimum(sd_vel, sd_curv)) ** 2            # bound on (ds/dt)^2
-        room = mv.acc[acc_axes] - d2[:, acc_axes] * x_max[..., None]        # >= (1 - share) of each limit
-        a_max = PROFILE_MARGIN * np.nan_to_num(room / d1[:, acc_axes], nan=np.inf).min(2)
-        x_max[:, [0, -1]] = 0.0
-        gain = 2 * np.minimum(a_max[:, :-1], a_max[:, 1:]) * step             # most x can grow per interval
-        zero = np.zeros((len(share), 1))
-        up = np.concatenate([zero, np.cumsum(gain, axis=1)], axis=1)
-        fwd = up + np.minimum.accumulate(x_max - up, axis=1)
-        down = np.concatenate([zero, np.cumsum(gain[:, ::-1], axis=1)], axis=1)
-        bwd = (down + np.minimum.accumulate(x_max[:, ::-1] - down, axis=1))[:, ::-1]
-        sd = np.sqrt(np.maximum(np.minimum(fwd, bwd), 0.0))
-        duration = (2 * step / np.maximum(sd[:, :-1] + sd[:, 1:], 1e-12)).sum(1)
-    return _const_accel(mv, g, sd[int(np.argmin(duration))])
+    d1 = mv.path(g, 1)
+    n = d1.shape[1]
+    sd = _profile_speeds(np.diff(g), np.abs(d1), np.abs(mv.path(g, 2)), np.linalg.norm(d1[:, 6:9], axis=1), mv.vel,
+                         mv.acc, mv.cap, np.delete(np.arange(n), [6, 7, 8, 9]), np.delete(np.arange(n), 9),
+                         np.asarray(CURVATURE_SHARES), PROFILE_MARGIN)
+    return _const_accel(mv, g, sd)
+
+
+@numba.njit(cache=True, nogil=True)
+def _profile_speeds(step, d1, d2, tcp, vel, acc, cap, axes, acc_axes, shares, margin):
+    """_profile's speeds sd (G,) at the gridpoints, given the steps between them (G - 1,), the path's first and
+    second derivatives |d1|, |d2| (G, k), the TCP's rate (G,), the limits per channel, the TCP cap, the channels
+    with a velocity limit (axes) and with an acceleration limit (acc_axes); margin keeps each limit between
+    gridpoints too."""
+    G = len(tcp)
+    sd_vel = np.empty(G)
+    for i in range(G):
+        v = cap / tcp[i] if tcp[i] > 0 else np.inf
+        for j in axes:
+            if d1[i, j] > 0:
+                v = min(v, vel[j] / d1[i, j])
+        sd_vel[i] = v
+    x, a, fwd, bwd, sd = np.empty(G), np.empty(G), np.empty(G), np.empty(G), np.empty(G)
+    best, best_t = np.zeros(G), np.inf
+    for share in shares:
+        for i in range(G):
+            curv = np.inf                                  # the speed that uses `share` of a limit on curvature
+            for j in acc_axes:
+                if d2[i, j] > 0:
+                    curv = min(curv, math.sqrt(share * acc[j] / d2[i, j]))
+            x[i] = (margin * min(sd_vel[i], curv)) ** 2    # bound on (ds/dt)^2
+            along = np.inf                                 # the path acceleration the rest of each limit allows
+            for j in acc_axes:
+                if d1[i, j] > 0:
+                    along = min(along, (acc[j] - d2[i, j] * x[i]) / d1[i, j])
+            a[i] = margin * along
+        x[0] = x[G - 1] = 0.0
+        fwd[0] = x[0]
+        for i in range(1, G):
+            fwd[i] = min(x[i], fwd[i - 1] + 2 * min(a[i - 1], a[i]) * step[i - 1])
+        bwd[G - 1] = x[G - 1]
+        for i in range(G - 2, -1, -1):
+            bwd[i] = min(x[i], bwd[i + 1] + 2 * min(a[i], a[i + 1]) * step[i])
+        for i in range(G):
+            sd[i] = math.sqrt(max(min(fwd[i], bwd[i]), 0.0))
+        t = 0.0
+        for i in range(G - 1):
+            t += 2 * step[i] / max(sd[i] + sd[i + 1], 1e-12)
+        if t < best_t:
+            best_t = t
+            best[:] = sd
+    return best

@@ -96,6 +96,8 @@ def path_states(cands, valid, weights, wrap, limits, home):
                     for k in range(n_prev):
                         b = prev[k]
                         d = cost[b]
+                        if d >= best:
+                            continue
                         for f in range(n_feat):
                             e = now_f[a, f] - prev_f[b, f]
                             d += e * e
