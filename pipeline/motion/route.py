@@ -233,10 +233,9 @@ class Clearance:
         if self.mesh is None or not moves:
             return np.zeros(len(moves), bool)
         tracks = [np.broadcast_to(np.asarray(t, float), len(q)) for q, t in zip(moves, tracks)]
-        at = np.cumsum([len(q) for q in moves])[:-1]
         nozzles = self.nozzles(np.concatenate(moves), np.repeat(presentations, [len(q) for q in moves]),
                                np.concatenate(tracks))
-        nozzles = self.crossings_each(np.split(nozzles, at))
+        nozzles = self.crossings_each(np.split(nozzles, np.cumsum([len(q) for q in moves])[:-1]))
         ways = self.way_hits_each(moves, presentations, tracks)
         return np.array([c.any() or w.any() for c, w in zip(nozzles, ways)], bool)
 

@@ -25,7 +25,8 @@ logging.getLogger("toppra").setLevel(logging.ERROR)
 # toppra holds the limits at its gridpoints only; between them, joint accelerations overshot by 25-40% at raster
 # corners and near the wrist singularity (measured on the cuboid bench and a real container mesh). So: GRID_DENSITY
 # gridpoints per grid_mm of path, at least one per GRID_JOINT_DEG of joint motion, and intervals where a limit is
-# still exceeded between gridpoints are split in 4 and toppra rerun, up to REFINE_ROUNDS times.
+# still exceeded between gridpoints are split in 4 and toppra rerun, up to REFINE_ROUNDS times. (Twice as many
+# gridpoints everywhere, 2 per grid_mm and one per 0.5 deg, gave 0.0-0.8 % shorter cycles for twice toppra's time.)
 GRID_DENSITY = 1
 GRID_JOINT_DEG = 1.0
 REFINE_ROUNDS = 3
@@ -147,8 +148,8 @@ def _limits(cell: CellConfig) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _TimingPath:
-    """One move as a path for timing: the spline (cubic, or monotone) of [6 joints, TCP x, y, z, TCP travel u, (track)] over the path
-    parameter s, its limits per channel and the TCP cap."""
+    """One move as a path for timing: the spline (cubic, or monotone) of [6 joints, TCP x, y, z, TCP travel u,
+    (track)] over the path parameter s, its limits per channel and the TCP cap."""
 
     def __init__(self, cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, speed_mm_s: float,
                  monotone: bool = False):

@@ -140,9 +140,12 @@ def reach(paths: Paths, cell: CellConfig, part_bounds_mm: np.ndarray | None = No
                                     np.degrees(rolls[states[p, dense] // 8])))
     smoothed = [smooth_piece(cell, pc, tcp_robot[pc.presentation, pc.dense]) for pc in pieces]
     if mesh is not None:     # the search postures were checked against the part; keep them where smoothing hits it
-        f2n = cell.flange_to_nozzle()
-        smoothed = [pc if not body_hits(cell.robot, f2n, mesh, pc.joints_deg, to_part[pc.presentation, pc.dense]).any()
-                    else raw for pc, raw in zip(smoothed, pieces)]
+        if smoothed:
+            hits = body_hits(cell.robot, cell.flange_to_nozzle(), mesh,
+                             np.concatenate([pc.joints_deg for pc in smoothed]),
+                             np.concatenate([to_part[pc.presentation, pc.dense] for pc in smoothed]))
+            hit = np.split(hits.any(1), np.cumsum([len(pc.dense) for pc in smoothed])[:-1])
+            smoothed = [raw if h.any() else pc for pc, raw, h in zip(smoothed, pieces, hit)]
         smoothed, cuts = split_at_swing_hits(cell, mesh, smoothed, part_to_base)
         first_pose = {path: int(np.flatnonzero(paths.path_ids == path)[0]) for path in {pc.path for pc, _, _ in cuts}}
         broken_moves += [(pc.path, int(d_src[pc.dense[k]] - first_pose[pc.path]),

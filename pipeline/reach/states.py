@@ -93,10 +93,15 @@ def path_states(cands, valid, weights, wrap, limits, home):
                 best, arg = 0.0, a
                 if n_prev:
                     best = np.inf
+                    if cost[a] < np.inf:     # the same state at the last pose: usually the best, a tight first bound
+                        best = cost[a]
+                        for f in range(n_feat):
+                            e = now_f[a, f] - prev_f[a, f]
+                            best += e * e
                     for k in range(n_prev):
                         b = prev[k]
                         d = cost[b]
-                        if d >= best:
+                        if d >= best or b == a:
                             continue
                         for f in range(n_feat):
                             e = now_f[a, f] - prev_f[b, f]

@@ -25,6 +25,7 @@ YAW_STEP_DEG = 15.0
 BODY_SAMPLES = 120     # path samples scored with the robot body checked
 BODY_LOSS = 0.02       # share the body may cost the placement chosen by IK alone before the search is rerun
 SHORTLIST_LOSS = 0.05  # the rerun tries the grid placements that IK alone scored this close to the best
+NEAR_FIRST = 4         # grid placements nearest the default scored first
 
 
 def _solutions(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray, bounds_mm: np.ndarray,
@@ -97,14 +98,17 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
         reach_back = (np.cos(a) * corners[:, 0] - np.sin(a) * corners[:, 1]).max()   # corner nearest the robot
         return Placement(float(gap + reach_back), float(height), float(yaw))
 
+    def off_default(c: tuple[float, float, float]) -> float:
+        pl = at(*c)
+        return abs(pl.distance_mm - default.distance_mm) + abs(pl.height_mm - default.height_mm) + abs(pl.yaw_deg)
+
     def best(cands: list[tuple[float, float, float]], body=None):
         placed = [at(*c) for c in cands]
         share = reachable_share(cell, tcp_part, groups, bounds_mm, placed, pick=pick if body is None else body,
                                 mesh=None if body is None else mesh)
         # among the best, the one nearest the default placement (the arm's comfortable middle)
         tied = np.flatnonzero(share >= share.max() - 1e-9)
-        k = min(tied, key=lambda i: abs(placed[i].distance_mm - default.distance_mm)
-                + abs(placed[i].height_mm - default.height_mm) + abs(placed[i].yaw_deg))
+        k = min(tied, key=lambda i: off_default(cands[i]))
         return cands[k], float(share[k]), share
 
     def refine(g, h, y, score, body=None):
@@ -116,8 +120,12 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
 
     dh = (h_hi - h_lo) / max(HEIGHT_STEPS - 1, 1) / 2
     dg = (g_hi - g_lo) / (DISTANCE_STEPS - 1) / 2
-    grid = [(g, h, 0.0) for g in gaps for h in heights]
-    (g, h, y), score, grid_share = best(grid)
+    # The grid nearest the default first: where one of those reaches every sample, it is the placement the whole
+    # grid would give (ties go to the nearest), and the rest of the grid is scored only if the body check needs it.
+    grid = sorted(((g, h, 0.0) for g in gaps for h in heights), key=off_default)
+    (g, h, y), score, grid_share = best(grid[:NEAR_FIRST])
+    if score < 1.0 - 1e-9 and len(grid) > NEAR_FIRST:
+        (g, h, y), score, grid_share = best(grid)
     if len(yaws) > 1 and score < 1.0:          # (nothing beats a placement that reaches every sample)
         (g2, h2, y2), s2, _ = best([(g, h, yaw) for yaw in yaws])
         if s2 > score:
@@ -132,6 +140,8 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
     clear = reachable_share(cell, tcp_part, groups, bounds_mm, [at(g, h, y)], pick=body, mesh=mesh)[0]
     if clear >= score - BODY_LOSS:
         return at(g, h, y), float(clear)
+    if len(grid_share) < len(grid):
+        grid_share = np.r_[grid_share, best(grid[len(grid_share):])[2]]
     shortlist = [(c[0], c[1], y) for c, s in zip(grid, grid_share) if s >= score - SHORTLIST_LOSS]
     (g2, h2, y2), s2, _ = best(shortlist + [(g, h, y)], body)
     (g, h, y), score = refine(g2, h2, y2, s2, body) if s2 > clear else ((g, h, y), clear)
