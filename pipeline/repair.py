@@ -355,13 +355,17 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
     bounds (2, 3). Repair paths are simplified with rdp like any plan. The plan plus the repair paths is reached,
     retimed and simulated once more as one program; where that still falls short of the target, the next pass's
     rounds start from its paint (up to config.passes). A program that paints less than the one before it (the log's
-    discarded_coverage) is dropped; without repair paths the plan comes back as it was. clear: the first program's
+    discarded_coverage) is dropped; where the part had been placed anew for it, the next pass tries again with the
+    part where it stood. Without repair paths the plan comes back as it was. clear: the first program's
     Clearance (retime), whose routes and timed moves serve the repaired programs at its placement."""
     robot = ThroughCell(mesh, cell, bounds, rdp, paths, reached)
     before, tried, all_added, all_rounds, discarded = coverage, Tries.none(surface.n_faces), [], [], None
     seconds = {"rounds": 0.0, "final_program": 0.0}
+    first_clear = clear
     for n in range(config.passes):
         start = time.perf_counter()
+        tried_before = replace(tried, tries=tried.tries.copy(), resorted=tried.resorted.copy(),
+                               exhausted=tried.exhausted.copy())
         added, estimate, rounds, tried = repair_rounds(surface, coverage, sim, gun, config, raster, robot.screen,
                                                        tried)
         added = [simplify(a, rdp) for a in added]
@@ -381,6 +385,10 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
         if painted.absolute_coverage <= coverage.absolute_coverage:
             # the program with these repair paths paints less (placed anew, or runs the robot cannot keep)
             discarded = round(painted.absolute_coverage, 4)
+            if robot.placed_anew:   # the next pass tries again with the part where it stood
+                robot, tried, clear = ThroughCell(mesh, cell, bounds, rdp, paths, reached, may_place=False), \
+                    tried_before, first_clear
+                continue
             break
         paths, reached, trajectory, coverage = longer, got, timed, painted
         problems = tuple(timed.problems) + tuple(verify(timed, cell))

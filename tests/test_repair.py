@@ -12,6 +12,7 @@ from ocmg.data.synth.raster import box, solid
 from ocmg.paths import Paths
 from ocmg.raster import RasterConfig, plan_raster
 from ocmg.repair import RepairConfig, patch_directions, repair_poses, uncovered_patches
+from ocmg.simplify import RdpConfig
 from ocmg.simulate import PaintSurface, SimConfig, coverage_figures, simulate_paths
 
 from test_raster_parts import a_box, a_frame, a_pocket_part
@@ -137,3 +138,55 @@ def test_a_second_pass_offers_nothing_the_first_already_tried():
     added2, _, _, _ = repair_rounds(surface, after, SIM, SIM.gun, config, screen=out_of_reach, tried=tried)
     assert not added and not added2 and first
     assert offered and not set().union(*offered) & first
+
+
+def test_a_part_placed_anew_that_paints_less_is_repaired_again_where_it_stood(monkeypatch):
+    """Repair may stand the part elsewhere for its paths; when that program paints less than the plan did (on the
+    crate example it did), the next pass screens and reaches the repair paths with the part where it stood, and its
+    program is the one kept."""
+    import ocmg.repair as repair_module
+    from types import SimpleNamespace
+
+    from ocmg.repair import repair
+    from ocmg.robot.cell import default_cell
+
+    surface = PaintSurface(a_box(), SIM)
+    paths, _ = plan_raster(surface, SIM.gun, True, SIM.pose_spacing_mm)
+    longest = np.argsort(paths.lengths_mm())
+    each = list(paths)
+    plan = Paths.from_list([p for i, p in enumerate(each) if i != longest[-1]])
+    before = simulate_paths(surface, plan, SIM)
+    worse = simulate_paths(surface, Paths.from_list([p for i, p in enumerate(each) if i not in longest[-2:]]), SIM)
+    full = simulate_paths(surface, paths, SIM)
+    cells = []
+
+    class Cell:       # the robot side: the first pass places the part anew, a pass after it may not
+        def __init__(self, mesh, cell, bounds, rdp, plan, reached, may_place=True):
+            self.placed_anew = may_place
+            cells.append(self)
+
+        def screen(self, offers):
+            return offers
+
+        def reach_program(self, added):
+            return SimpleNamespace(part_to_base=np.eye(4)[None] + (self.placed_anew * 1000.0))
+
+    def rounds(surface, coverage, sim, gun, config, raster, screen, tried):
+        return [Paths.from_list([each[int(longest[-1])]])], full, [{"patches": 1}], tried
+
+    programs = []
+
+    def simulated(surface, *args, **kwargs):
+        return worse if cells[-1].placed_anew else full
+
+    monkeypatch.setattr(repair_module, "ThroughCell", Cell)
+    monkeypatch.setattr(repair_module, "repair_rounds", rounds)
+    monkeypatch.setattr(repair_module, "retime", lambda *a: programs.append(a[1]) or SimpleNamespace(
+        problems=(), positions_mm=None, approach=None, time_s=None, spray=None, presentation=None))
+    monkeypatch.setattr(repair_module, "simulate_trajectory", simulated)
+    monkeypatch.setattr(repair_module, "verify", lambda *a: [])
+    got = repair(surface, None, plan, None, None, (), before, default_cell(), np.zeros((2, 3)), SIM, RdpConfig(),
+                 SIM.gun, RepairConfig(target=0.97, passes=2))
+    assert [c.placed_anew for c in cells] == [True, False]          # the second pass with the part where it stood
+    assert got.coverage is full and got.log["discarded_coverage"] == round(worse.absolute_coverage, 4)
+    assert len(programs) == 2 and got.reached is programs[1]
