@@ -1,9 +1,9 @@
 """Timing: one rest-to-rest move at a time, on a path of [6 joints, TCP x, y, z, TCP travel u, (track)] (robot-cell
 reference section 4). Painting moves with toppra: velocity limits on the joints (and the track) and on u (the TCP
 speed cap; the u bound is scaled per gridpoint so that the cap holds exactly there), acceleration limits on the
-joints (the track) and on x, y, z (Cartesian acceleration, per axis of the cell frame), gridpoints every grid_mm / 2
-and every half degree of joint motion, refined where a limit is exceeded between gridpoints. Approach, retract and
-air moves with a vectorised profile under the same limits (_profile), each limit held on its own.
+joints (the track) and on x, y, z (Cartesian acceleration, per axis of the cell frame), gridpoints every grid_mm
+and every degree of joint motion, refined where a limit is exceeded between gridpoints. Approach, retract and
+air moves with a compiled profile under the same limits (_profile), each limit held on its own.
 """
 from __future__ import annotations
 
