@@ -17,8 +17,7 @@ KINDS = ("local", "ray")
 # Each worker computes one part at a time on one core: the numeric libraries get one thread each, set before they
 # are imported, so that N workers on N cores do not run N x cores threads.
 ONE_THREAD_ENV = {name: "1" for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-                                         "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "TBB_NUM_THREADS",
-                                         "NUMBA_NUM_THREADS")}
+                                         "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "TBB_NUM_THREADS")}
 
 
 class BackendError(RuntimeError):

@@ -312,17 +312,22 @@ def _around(cell, clear, qa, qb, presentation, track, depth=3) -> list[np.ndarra
     return None if second is None else first + second
 
 
+def _route_key(qa: np.ndarray, qb: np.ndarray, presentation: int, ta: float, tb: float) -> tuple:
+    """What an air move's route depends on (Clearance.routes)."""
+    return qa.tobytes(), qb.tobytes(), int(presentation), float(ta), float(tb)
+
+
 def check_direct(cell: CellConfig, clear: Clearance, ends: list[tuple]) -> None:
     """The direct joint moves of air() calls to come (ends: (qa, qb, presentation, ta, tb) each) checked in one
     go; those clear of the part are kept as their routes, so that air() only searches for the others."""
-    ends = [e for e in ends if (e[0].tobytes(), e[1].tobytes(), *e[2:]) not in clear.routes]
+    ends = [e for e in ends if _route_key(*e) not in clear.routes]
     if clear.mesh is None or not ends:
         return
     direct = [joint_move(cell, qa, qb, ta, tb) for qa, qb, _, ta, tb in ends]
     hit = clear.moves_hit([q for q, _ in direct], [e[2] for e in ends], [t for _, t in direct])
     for (qa, qb, presentation, ta, tb), legs, h in zip(ends, direct, hit):
         if not h:
-            clear.routes[(qa.tobytes(), qb.tobytes(), presentation, ta, tb)] = [legs]
+            clear.routes[_route_key(qa, qb, presentation, ta, tb)] = [legs]
 
 
 def air(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, presentation: int, ta: float,
@@ -332,7 +337,7 @@ def air(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, pres
     no corner is cut. A track move is made first, in the lifted posture when the lift is needed. None when no route
     clear of the part is found. A route found before is reused while none of its steps has been marked since (marks
     only add hits, so no route found before stays none)."""
-    key = (qa.tobytes(), qb.tobytes(), presentation, ta, tb)
+    key = _route_key(qa, qb, presentation, ta, tb)
     if key in clear.routes:
         legs = clear.routes[key]
         if legs is None or not any(clear.way_hits(q, presentation, t, known_only=True).any() for q, t in legs):

@@ -54,7 +54,7 @@ def posture(q, limits, home):
     return away / 5 + LIMIT_WEIGHT * near
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
+@numba.njit(cache=True, nogil=True)
 def path_states(cands, valid, weights, wrap, limits, home):
     """Least-cost (roll, branch) state sequence of one path under every presentation at once: per pose the state
     minimising the squared feature steps between consecutive poses plus POSTURE_WEIGHT_S2 x posture.
@@ -68,10 +68,10 @@ def path_states(cands, valid, weights, wrap, limits, home):
     n_feat = 6 + int(wrap.sum())
     states = np.zeros((n_pres, m), np.int64)
     total = np.full(n_pres, np.inf)
-    for p in numba.prange(n_pres):                        # presentations are independent: spread over the cores
-        back = np.empty((m, n_states), np.int64)
-        now_f, prev_f = np.empty((n_states, n_feat)), np.empty((n_states, n_feat))
-        q = np.empty(6)
+    back = np.empty((m, n_states), np.int64)
+    now_f, prev_f = np.empty((n_states, n_feat)), np.empty((n_states, n_feat))
+    q = np.empty(6)
+    for p in range(n_pres):
         cost = np.full(n_states, np.inf)
         new = np.empty(n_states)
         now = np.empty(n_states, np.int64)      # the states valid at this pose

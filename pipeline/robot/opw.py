@@ -136,18 +136,17 @@ def inverse(robot: RobotModel, flange_poses: np.ndarray) -> np.ndarray:
     return _inverse(T, robot.opw_params)
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
+@numba.njit(cache=True, nogil=True)
 def solve_within_limits(tcp, to_flange, prm, lim, can_turn, singular_deg, todo, joints, reason):
     """For the TCP poses tcp[todo] (n, 4, 4), each turned to the flange by every to_flange (K, 4, 4): the solutions
     within the limits lim (6, 2) deg (joints with can_turn (6,) may take the angle +- 360 that fits) and with
     |J5| >= singular_deg, into joints (n, K * 8, 6) deg (rows left as they are elsewhere), and a reason code per
     pose into reason (n,): REACHABLE, OUT_OF_REACH, 2 + j (joint j's limit, the one most often violated) or
     WRIST_SINGULAR. prm: RobotModel.opw_params. Compiled with the solver it calls, so that they change together."""
-    for n in numba.prange(len(todo)):                     # poses are independent: spread over the cores
-        i = todo[n]
-        sols = np.empty((8, 6))
-        q = np.empty(6)
-        flange = np.empty((4, 4))
+    sols = np.empty((8, 6))
+    q = np.empty(6)
+    flange = np.empty((4, 4))
+    for i in todo:
         exists = in_limits = False
         violated = np.zeros(6, np.int64)
         for k in range(len(to_flange)):

@@ -102,20 +102,24 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
         pl = at(*c)
         return abs(pl.distance_mm - default.distance_mm) + abs(pl.height_mm - default.height_mm) + abs(pl.yaw_deg)
 
-    def best(cands: list[tuple[float, float, float]], body=None):
-        placed = [at(*c) for c in cands]
-        share = reachable_share(cell, tcp_part, groups, bounds_mm, placed, pick=pick if body is None else body,
-                                mesh=None if body is None else mesh)
-        # among the best, the one nearest the default placement (the arm's comfortable middle)
+    def shares(cands: list[tuple[float, float, float]], body=None) -> np.ndarray:
+        return reachable_share(cell, tcp_part, groups, bounds_mm, [at(*c) for c in cands],
+                               pick=pick if body is None else body, mesh=None if body is None else mesh)
+
+    def chosen(cands: list[tuple[float, float, float]], share: np.ndarray):
+        """Among the best, the one nearest the default placement (the arm's comfortable middle)."""
         tied = np.flatnonzero(share >= share.max() - 1e-9)
         k = min(tied, key=lambda i: off_default(cands[i]))
-        return cands[k], float(share[k]), share
+        return cands[k], float(share[k])
+
+    def best(cands: list[tuple[float, float, float]], body=None):
+        return chosen(cands, shares(cands, body))
 
     def refine(g, h, y, score, body=None):
         """The best of the half-steps around (g, h, y), if better."""
         fine = [(float(np.clip(g + a, g_lo, g_hi)), float(np.clip(h + b, h_lo, h_hi)), y)
                 for a in ((-dg, 0.0, dg) if len(gaps) > 1 else (0.0,)) for b in (-dh, 0.0, dh)]
-        (g2, h2, y2), s2, _ = best(fine, body)
+        (g2, h2, y2), s2 = best(fine, body)
         return ((g2, h2, y2), s2) if s2 > score else ((g, h, y), score)
 
     dh = (h_hi - h_lo) / max(HEIGHT_STEPS - 1, 1) / 2
@@ -123,11 +127,12 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
     # The grid nearest the default first: where one of those reaches every sample, it is the placement the whole
     # grid would give (ties go to the nearest), and the rest of the grid is scored only if the body check needs it.
     grid = sorted(((g, h, 0.0) for g in gaps for h in heights), key=off_default)
-    (g, h, y), score, grid_share = best(grid[:NEAR_FIRST])
-    if score < 1.0 - 1e-9 and len(grid) > NEAR_FIRST:
-        (g, h, y), score, grid_share = best(grid)
+    grid_share = shares(grid[:NEAR_FIRST])
+    if grid_share.max() < 1.0 - 1e-9 and len(grid) > NEAR_FIRST:
+        grid_share = np.r_[grid_share, shares(grid[NEAR_FIRST:])]
+    (g, h, y), score = chosen(grid[:len(grid_share)], grid_share)
     if len(yaws) > 1 and score < 1.0:          # (nothing beats a placement that reaches every sample)
-        (g2, h2, y2), s2, _ = best([(g, h, yaw) for yaw in yaws])
+        (g2, h2, y2), s2 = best([(g, h, yaw) for yaw in yaws])
         if s2 > score:
             (g, h, y), score = (g2, h2, y2), s2
     if score < 1.0:
@@ -141,8 +146,8 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
     if clear >= score - BODY_LOSS:
         return at(g, h, y), float(clear)
     if len(grid_share) < len(grid):
-        grid_share = np.r_[grid_share, best(grid[len(grid_share):])[2]]
+        grid_share = np.r_[grid_share, shares(grid[len(grid_share):])]
     shortlist = [(c[0], c[1], y) for c, s in zip(grid, grid_share) if s >= score - SHORTLIST_LOSS]
-    (g2, h2, y2), s2, _ = best(shortlist + [(g, h, y)], body)
+    (g2, h2, y2), s2 = best(shortlist + [(g, h, y)], body)
     (g, h, y), score = refine(g2, h2, y2, s2, body) if s2 > clear else ((g, h, y), clear)
     return at(g, h, y), float(score)
