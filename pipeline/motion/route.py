@@ -107,6 +107,7 @@ class Clearance:
         self.cell = cell
         self._known: set[bytes] = set()
         self._known_rows: set[bytes] = set()                     # the postures at either end of a marked step
+        self._moves_checked: dict[tuple, bool] = {}              # moves_hit() by move, until the next new mark
         self.routes: dict = {}                                   # air(): the routes found, by their ends
         self.timed: dict = {}                                    # retime(): moves timed and checked, by content
         self.part_to_base = np.array(part_to_base, float)
@@ -192,6 +193,8 @@ class Clearance:
         for k in steps:
             self._known.add(_step_key(rows[k], rows[k + 1]))
             self._known_rows |= {rows[k].tobytes(), rows[k + 1].tobytes()}
+        if len(self._known) > before:      # a move found clear may hold a step marked now (a hit stays a hit)
+            self._moves_checked = {key: hit for key, hit in self._moves_checked.items() if hit}
         return len(self._known) - before
 
     def way_hits(self, joints_deg: np.ndarray, presentation: int, track_mm=0.0, known_only: bool = False):
@@ -230,14 +233,28 @@ class Clearance:
     def moves_hit(self, moves: list, presentations, tracks) -> np.ndarray:
         """move_hits of several moves (joints (m_i, 6), presentation, track (m_i,) or one) -> (k,) bool, in one
         body check and one ray query."""
+        out = np.zeros(len(moves), bool)
         if self.mesh is None or not moves:
-            return np.zeros(len(moves), bool)
+            return out
         tracks = [np.broadcast_to(np.asarray(t, float), len(q)) for q, t in zip(moves, tracks)]
+        keys = [(q.tobytes(), int(p), t.tobytes()) for q, p, t in zip(moves, presentations, tracks)]
+        todo = []
+        for i, key in enumerate(keys):
+            known = self._moves_checked.get(key)
+            if known is None:
+                todo.append(i)
+            else:
+                out[i] = known
+        if not todo:
+            return out
+        moves, presentations, tracks = ([x[i] for i in todo] for x in (moves, presentations, tracks))
         nozzles = self.nozzles(np.concatenate(moves), np.repeat(presentations, [len(q) for q in moves]),
                                np.concatenate(tracks))
         nozzles = self.crossings_each(np.split(nozzles, np.cumsum([len(q) for q in moves])[:-1]))
         ways = self.way_hits_each(moves, presentations, tracks)
-        return np.array([c.any() or w.any() for c, w in zip(nozzles, ways)], bool)
+        for i, c, w in zip(todo, nozzles, ways):
+            out[i] = self._moves_checked[keys[i]] = bool(c.any() or w.any())
+        return out
 
 
 def _lift(cell: CellConfig, clear: Clearance, q: np.ndarray, presentation: int, track: float) -> np.ndarray:
