@@ -232,7 +232,8 @@ class Clearance:
 
     def moves_hit(self, moves: list, presentations, tracks) -> np.ndarray:
         """move_hits of several moves (joints (m_i, 6), presentation, track (m_i,) or one) -> (k,) bool, in one
-        body check and one ray query."""
+        body check and one ray query; a move checked before is answered from that check (routes try the same moves
+        more than once)."""
         out = np.zeros(len(moves), bool)
         if self.mesh is None or not moves:
             return out
