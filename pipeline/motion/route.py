@@ -336,16 +336,11 @@ def _route_key(qa: np.ndarray, qb: np.ndarray, presentation: int, ta: float, tb:
 
 
 def check_direct(cell: CellConfig, clear: Clearance, ends: list[tuple]) -> None:
-    """The direct joint moves of air() calls to come (ends: (qa, qb, presentation, ta, tb) each) checked in one
-    go; those clear of the part are kept as their routes, so that air() only searches for the others."""
+    """The direct joint moves of the air() calls to come (ends: (qa, qb, presentation, ta, tb) each) checked in one
+    body check and one ray query; air() then finds each answer among clear's checked moves (Clearance.moves_hit)."""
     ends = [e for e in ends if _route_key(*e) not in clear.routes]
-    if clear.mesh is None or not ends:
-        return
     direct = [joint_move(cell, qa, qb, ta, tb) for qa, qb, _, ta, tb in ends]
-    hit = clear.moves_hit([q for q, _ in direct], [e[2] for e in ends], [t for _, t in direct])
-    for (qa, qb, presentation, ta, tb), legs, h in zip(ends, direct, hit):
-        if not h:
-            clear.routes[_route_key(qa, qb, presentation, ta, tb)] = [legs]
+    clear.moves_hit([q for q, _ in direct], [e[2] for e in ends], [t for _, t in direct])
 
 
 def air(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, presentation: int, ta: float,
