@@ -186,6 +186,20 @@ def _seen_coverage(f: Path, report: Path, tilt_deg: float = 45.0) -> str:
     return f"{covered:.4f} ({100 * share:.0f} %)"
 
 
+def _mean_rule_coverage(report: Path, fraction: float = 0.3) -> str:
+    """Coverage under the target of the stops up to 20, fraction x the mean film of the painted exterior (from the
+    run's report.npz, on the mesh the report draws), so the table can be read against the earlier ones."""
+    data = np.load(report)
+    tri = data["mesh_vertices_mm"][data["mesh_faces"]]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    ext = data["exterior"].astype(bool)
+    film, w = data["thickness_um"][ext], area[ext]
+    if not (film > 0).any():
+        return "-"
+    target = fraction * np.average(film[film > 0], weights=w[film > 0])
+    return f"{w[(film >= target) & (film > 0)].sum() / w.sum():.4f}"
+
+
 def _part_row(f: Path, out: Path) -> str:
     """One table row of a part run by `ocmg run` into `out`: size, coverage before/after repair, coverage of the
     exterior seen at <= 45 deg (and its share), paths (added), unreachable poses, area left, stage seconds."""
@@ -198,17 +212,19 @@ def _part_row(f: Path, out: Path) -> str:
     manifest = json.loads((out / "manifest.json").read_text())
     p = manifest["parts"][0]
     if p["status"] != "done":
-        return f"| {f.name} | {size} | {p['status']} | | | | | | | | {p['message'][:120]} |"
+        return f"| {f.name} | {size} | {p['status']} | | | | | | | | | {p['message'][:120]} |"
     s = json.loads((out / p["folder"] / "summary.json").read_text())
     r = s.get("repair") or {}
     sec = s["seconds"]
     before = "-" if s["coverage"] is None else f"{r.get('coverage_before', s['coverage']):.4f}"
     after = "-" if s["coverage"] is None else f"{s['coverage']:.4f}"
     report = out / p["folder"] / "report.npz"
-    seen = _seen_coverage(f, report) if s["coverage"] is not None and report.is_file() else "-"
+    simulated = s["coverage"] is not None and report.is_file()
+    seen = _seen_coverage(f, report) if simulated else "-"
+    mean_rule = _mean_rule_coverage(report) if simulated else "-"
     note = "; ".join(x for x in s["problems"] if x.startswith("coverage not simulated"))[:120]
     left = (r.get("patches_left") or {}).get("area_mm2", "-")
-    return (f"| {f.name} | {size} {s['units']} | done | {before} | {after} | {seen} | "
+    return (f"| {f.name} | {size} {s['units']} | done | {before} | {after} | {mean_rule} | {seen} | "
             f"{s['n_paths']} ({r.get('paths_added', 0)}) | {s['unreachable_poses']} | {left} | "
             f"{sum(sec.values()):.0f} (plan {sec.get('plan', 0):.0f}, reach {sec.get('reach', 0):.0f}, retime "
             f"{sec.get('retime', 0):.0f}, repair {sec.get('repair', 0):.0f}) | {note} |")
@@ -223,10 +239,10 @@ def realparts(args):
 
     out = Path(args.out or tempfile.mkdtemp(prefix="ocmg_bench_real_"))
     print(f"ocmg run --planner raster per part file of {args.dir}; outputs in {out}")
-    print("| part | size mm (units read) | status | coverage before repair | after repair | after, of the exterior "
-          "seen at <= 45 deg (its share) | paths (added) | unreachable poses | left uncovered mm^2 | seconds | "
-          "note |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
+    print("| part | size mm (units read) | status | coverage before repair | after repair | after, film >= 0.3 x the "
+          "mean (the earlier target) | after, of the exterior seen at <= 45 deg (its share) | paths (added) | "
+          "unreachable poses | left uncovered mm^2 | seconds | note |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
     files = [f for f in find_part_files([Path(args.dir)]) if not args.only or any(k in f.name for k in args.only)]
     for f in files:
         part_out = out / f.stem
@@ -240,10 +256,10 @@ def realparts(args):
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.communicate()
-                print(f"| {f.name} | | timed out | | | | | | | > {args.part_timeout:.0f} | |", flush=True)
+                print(f"| {f.name} | | timed out | | | | | | | | > {args.part_timeout:.0f} | |", flush=True)
                 continue
         if not (part_out / "manifest.json").is_file():
-            print(f"| {f.name} | | no output | | | | | | | | |", flush=True)
+            print(f"| {f.name} | | no output | | | | | | | | | |", flush=True)
             continue
         print(_part_row(f, part_out), flush=True)
 

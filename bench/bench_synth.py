@@ -7,7 +7,8 @@ on 2 cores. Numbers depend on machine load: run it on an idle machine.
 
 Coverage (--coverage K): simulates the ground truth of K samples per category with ocmg.simulate (default
 SimConfig: cone gun, 75 mm footprint at 120 mm) and prints the absolute coverage of the paintable exterior
-(area with thickness >= 0.3 x the mean), mean / min over samples, and the same at a stricter 0.5 x the mean.
+(area with thickness >= 0.3 x one coat, the film one pass lays on its centre line), mean / min over samples, and
+the same at a stricter 0.5 x one coat.
 Targets: >= 99% (cuboids, windows, shelves), >= 95% (containers). This is slow (tens of seconds per container).
 
 Run: python bench/bench_synth.py [--count 100] [--jobs 2] [--coverage 10] [--categories cuboids,windows]

@@ -202,7 +202,7 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, sim: SimConfig, gun
 
     Each round a patch has a few candidate rasters (one per tilt, round_directions); with a screen the one painting
     most of the patch is kept (without, the least tilted), largest patch first, and only when it raises the coverage
-    (more paint also raises a relative target: on a small part a patch's overspray can lower it). tried: what
+    (a candidate the robot reaches too little of adds paths for nothing). tried: what
     earlier rounds tried (updated in place). Returns (added: [Paths kept per round], coverage after the rounds,
     rounds log, Tries)."""
     fz = floor_z(surface, sim.floor)

@@ -29,7 +29,7 @@ def _table_value(value, percent: bool = False, digits: int = 2) -> str:
               help="Spacing the poses stand for: each is sprayed spacing / speed seconds.")
 @click.option("--speed-mm-s", type=float, default=SimConfig().speed_mm_s, show_default=True)
 @click.option("--target-um", type=float, default=None,
-              help="Absolute coverage threshold [default: 0.3 x the mean thickness of the painted exterior].")
+              help="Absolute coverage threshold [default: 0.3 x one coat, the film one pass at --speed-mm-s lays].")
 @click.option("--floor", is_flag=True, help="The part rests on a floor at its lowest z (its bottom is not paintable).")
 def simulate_cmd(part: Path, paths: Path, json_out: Path | None, max_edge_mm: float, radius_mm: float,
                  standoff_mm: float, profile: str, pose_spacing_mm: float, speed_mm_s: float,

@@ -48,6 +48,35 @@ def test_straight_pass_gives_the_profile_cross_section():
     assert cov.thickness_um[surface.normals[:, 2] < -0.99].max() == 0.0  # nothing on the underside
 
 
+def test_one_coat_is_the_film_a_pass_lays_on_its_centre_line_and_the_default_target_is_a_share_of_it():
+    config = SimConfig(max_edge_mm=8.0)
+    surface = PaintSurface(plate(), config)
+    pos, app = straight_pass()
+    cov = simulate_trajectory(surface, pos, app, (pos[:, 0] - pos[0, 0]) / config.speed_mm_s,
+                              np.ones(len(pos), bool), config)
+    c = surface.centroids_mm
+    centre = (surface.normals[:, 2] > 0.99) & (np.abs(c[:, 0]) < 100) & (np.abs(c[:, 1]) < 3)
+    coat = config.gun.coat_um(config.speed_mm_s)
+    assert cov.thickness_um[centre] == pytest.approx(coat, rel=0.01)
+    assert cov.target_um == pytest.approx(config.target_fraction * coat)
+    slow = SimConfig(max_edge_mm=8.0, speed_mm_s=125.0)  # a slower pass lays twice the coat: the target follows
+    assert coverage_figures(surface, cov.thickness_um, slow).target_um == pytest.approx(2 * cov.target_um)
+
+
+def test_more_paint_never_lowers_coverage():
+    """The target is a share of one coat, not of the mean film: ten coats on one half of a plate do not make the
+    other half's single coat count as uncovered (they did when the target was 0.3 x the mean)."""
+    config = SimConfig(max_edge_mm=25.0)
+    surface = PaintSurface(plate(), config)
+    coat = config.gun.coat_um(config.speed_mm_s)
+    one = np.where(surface.exterior, coat, 0.0)
+    more = np.where(surface.centroids_mm[:, 0] > 0, 10 * one, one)
+    before, after = coverage_figures(surface, one, config), coverage_figures(surface, more, config)
+    assert before.absolute_coverage == pytest.approx(1.0)
+    assert after.absolute_coverage == pytest.approx(1.0)
+    assert after.target_um == before.target_um
+
+
 def test_doubling_speed_halves_thickness_and_spray_off_paints_nothing():
     config = SimConfig(max_edge_mm=12.0)
     surface = PaintSurface(plate(), config)

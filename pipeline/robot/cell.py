@@ -196,9 +196,9 @@ class CellConfig:
         return -self.base_height_mm
 
     def sim_config(self, sim):
-        """The simulator settings `sim` (ocmg.simulate.SimConfig) with this cell's gun, and the underside left out of
-        the paintable area unless the part hangs."""
-        return replace(sim, gun=self.tool.gun, floor=not self.hanging)
+        """The simulator settings `sim` (ocmg.simulate.SimConfig) with this cell's gun and paint speed (which set the
+        coat coverage is judged against), and the underside left out of the paintable area unless the part hangs."""
+        return replace(sim, gun=self.tool.gun, floor=not self.hanging, speed_mm_s=self.motion.paint_speed_mm_s)
 
     def flange_to_nozzle(self) -> np.ndarray:
         """(4, 4) nozzle frame in the flange frame (read-only)."""

@@ -18,8 +18,10 @@ class SimConfig:
     two_sided:        paint reaches both sides of every face; None: only for open (not watertight) meshes.
     exterior_directions: directions tried when deciding which faces are visible from outside (paintable exterior).
     floor:            the part rests on a floor at its lowest z: nothing reaches it from below that plane.
-    target_um:        absolute coverage threshold; None: target_fraction x the area-weighted mean thickness of the
-                      painted exterior faces (catches dry and starved areas, not uniformity).
+    target_um:        absolute coverage threshold; None: target_fraction x one coat, the film one straight pass at
+                      speed_mm_s lays on its centre line (GunConfig.coat_um; 22.6 um for the default gun). A share of
+                      the mean thickness instead would climb wherever passes overlap: on a small part painted ten
+                      coats deep it would call a face with two full coats uncovered.
     reference_percentile: the paper's relative threshold: this percentile of the reference's non-zero thickness.
     max_faces:        a part needing more faces than this after subdivision is refused with a clear message
                       (about 250 bytes per face; thin lattices subdivide into millions).

@@ -116,11 +116,8 @@ def coverage_figures(surface: PaintSurface, thickness_um: np.ndarray, config: Si
     if not ext.any():
         raise ValueError("no face of the part is visible from outside: nothing is paintable")
     w, v = areas[ext], th[ext]
-    painted = v > 0
-    if config.target_um is not None:
-        target = float(config.target_um)
-    else:
-        target = config.target_fraction * float(np.average(v[painted], weights=w[painted])) if painted.any() else 0.0
+    target = float(config.target_um if config.target_um is not None
+                   else config.target_fraction * config.gun.coat_um(config.speed_mm_s))
     reached = (th >= target) & (th > 0)
     mean = float(np.average(v, weights=w))
     by_group, cumulative = [], np.zeros_like(th)

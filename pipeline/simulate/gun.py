@@ -56,6 +56,14 @@ class GunConfig:
         """(across, along) footprint radii at the standoff."""
         return self.radius_mm, self.radius_along_mm if self.radius_along_mm is not None else self.radius_mm
 
+    def coat_um(self, speed_mm_s: float) -> float:
+        """One coat: the film (um) one straight pass at speed_mm_s lays on its centre line at the standoff, square to
+        the surface. Coverage targets are a share of it, so they do not climb where passes overlap."""
+        across, along = self.radii_mm
+        s = np.linspace(-along, along, 2001)
+        rate = self.profile_value((s / along) ** 2)  # (2001,) film rate per unit flow along the centre line
+        return float(self.flow_um_mm2_s * np.trapezoid(rate, s) / speed_mm_s)
+
     def profile_value(self, rho2: np.ndarray) -> np.ndarray:
         """Film rate per unit flow (mm^-2) at squared normalised radius rho2 (< 1 inside the footprint), on the plane
         square to the axis at the standoff; integrates to 1 over the footprint."""
