@@ -151,15 +151,17 @@ def test_cell_config_is_json_able():
 
 
 def test_gun_pedestal_and_track_from_the_cell_file(tmp_path):
-    """One gun: the stand-off of [tool.gun] is the TCP offset reach and motion use and the simulator's gun; the
-    pedestal lifts the robot above the floor; the track moves the TCP along its axis."""
+    """One gun and one paint speed: the stand-off of [tool.gun] is the TCP offset reach and motion use and the
+    simulator's gun, the paint speed the simulator's; the pedestal lifts the robot above the floor; the track moves
+    the TCP along its axis."""
     from ocmg.simulate import SimConfig
 
     f = tmp_path / "booth.toml"
     f.write_text('[tool.gun]\nstandoff_mm = 200.0\nradius_mm = 90.0\nprofile = "gaussian"\n'
                  '[robot_base]\nheight_mm = 500.0\n'
                  '[part]\nheight_range_mm = [100.0, 300.0]\nhanging = true\n'
-                 '[track]\naxis_xy = [0.0, 2.0]\nmin_mm = -1000.0\nmax_mm = 1500.0\n')
+                 '[track]\naxis_xy = [0.0, 2.0]\nmin_mm = -1000.0\nmax_mm = 1500.0\n'
+                 '[motion]\npaint_speed_mm_s = 200.0\n')
     cell = load_cell(f)
     assert cell.tool.standoff_mm == 200.0
     tip = np.linalg.inv(cell.flange_to_nozzle()) @ cell.flange_to_tcp()
@@ -167,6 +169,7 @@ def test_gun_pedestal_and_track_from_the_cell_file(tmp_path):
     sim = cell.sim_config(SimConfig())
     assert sim.gun == cell.tool.gun and sim.gun.radius_mm == 90.0 and sim.gun.profile == "gaussian"
     assert sim.floor is False and default_cell().sim_config(SimConfig()).floor is True
+    assert sim.speed_mm_s == 200.0  # the coat coverage is judged against is the one this cell's paint speed lays
     assert cell.floor_z_mm == -500.0
     np.testing.assert_allclose(cell.track.axis, [0.0, 1.0, 0.0])
     q = np.array([list(cell.home_deg)])
