@@ -153,12 +153,9 @@ class Clearance:
         T = self.to_part(presentation, np.broadcast_to(track_mm, len(p)))
         return np.einsum("nij,nj->ni", T[:, :3, :3], p) + T[:, :3, 3]
 
-    def crossings(self, points: np.ndarray) -> np.ndarray:
-        """(m, 3) nozzle polyline in the part frame -> (m,) bool: point inside, or the segment ending there crosses."""
-        return self.crossings_each([points])[0]
-
     def crossings_each(self, polylines: list) -> list[np.ndarray]:
-        """crossings of several polylines (m_i, 3) in one ray query."""
+        """Nozzle polylines (m_i, 3) in the part frame -> (m_i,) bool each: the point is inside, or the segment
+        ending there crosses the surface; all in one ray query."""
         out = [np.zeros(len(p), bool) for p in polylines]
         if self.mesh is None or not polylines:
             return out
