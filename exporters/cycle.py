@@ -3,11 +3,11 @@ speed, stop point, blend radius, gun switching, presentation and configuration d
 controller format needs (arm configuration from the IK branch, identifier sanitising, splitting between strokes).
 
 Targets are trajectory samples, thinned (thin.py): every sample where the gun switches, the robot stops, the
-presentation or the move kind changes, and as few others as keep the dropped samples within the stated tolerances
+presentation, the move kind or the programmed paint speed changes, and as few others as keep the dropped samples within the stated tolerances
 of the exported motion (painting and approach lines: 0.5 mm, 0.5 deg; air moves: 1 deg per joint), with no move
 shorter than thin.MIN_SPACING_MM unless the path needs it. Repeats of one posture (the robot standing still while
 the part is re-presented) collapse into one target with a dwell. The move arriving at a target is
-  paint     (linear, paint speed) between two painting samples, and on linear moves at a fixed orientation that
+  paint     (linear, the commanded paint speed there) between two painting samples, and on linear moves at a fixed orientation that
             are no faster than the paint speed (run-in and run-out on the stroke's line),
   approach  (linear, approach speed) other linear moves at a fixed orientation (approach and retract lines),
   air       (joint move, air speed) everywhere else (joint-space air moves, the way home).
@@ -32,6 +32,7 @@ PAINT, APPROACH, AIR = 0, 1, 2
 _SAME_ORIENTATION_RAD = 1e-4
 _AT_REST_MM_S = 1e-3
 CONFIG_ROUND_DIGITS = 2         # configuration joints to 0.01 deg
+SPEED_STEP_MM_S = 5.0           # modulated paint speeds are programmed to this step (2 % of 250 mm/s)
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,8 @@ class Cycle:
                   deg gives the same quadrant, sign and turn whatever the rounding noise of the IK.
     presentation: (m,) int.
     move:         (m,) PAINT / APPROACH / AIR: the move arriving at the target (target 0: AIR, from anywhere).
-    speed_mm_s:   (m,) TCP speed of that move (the cell's paint, approach or air speed).
+    speed_mm_s:   (m,) TCP speed of that move: the commanded paint speed at the target (modulated along a stroke,
+                  to SPEED_STEP_MM_S), the cell's approach or air speed.
     stop:         (m,) bool: the robot is at rest at the target (exact stop); else it blends through.
     gun_on:       (m,) bool: the gun switches on on arrival; gun_off: switches off on arrival.
     change:       (m,) bool: the part is re-presented here (robot at home), the presentation of the target.
@@ -98,14 +100,17 @@ def cycle_of(program) -> Cycle:
     keep, rot, move, stop, gun_on, gun_off, change, dwell = _candidates(t, cell, frames)
     extax, names = _extax(t, cell, keep)
     pres = t.presentation[keep]
+    level = np.round(t.commanded_mm_s(cell.motion.paint_speed_mm_s)[keep] / SPEED_STEP_MM_S)   # the programmed paint speeds
     fixed = gun_on | gun_off | stop | change | (dwell > 0)
     fixed[:-1] |= pres[:-1] != pres[1:]
     fixed[1:] |= pres[1:] != pres[:-1]
+    fixed[1:] |= (move[1:] == PAINT) & (level[1:] != level[:-1])       # a modulated speed changes here
     sel = thin(move, move == AIR, fixed, t.positions_mm[keep], rot, np.c_[t.joints_deg[keep], extax])
-    keep, rot, move, stop, gun_on, gun_off, change, dwell, extax, pres = (
-        x[sel] for x in (keep, rot, move, stop, gun_on, gun_off, change, dwell, extax, pres))
+    keep, rot, move, stop, gun_on, gun_off, change, dwell, extax, pres, level = (
+        x[sel] for x in (keep, rot, move, stop, gun_on, gun_off, change, dwell, extax, pres, level))
     m = cell.motion
     speed = np.array([m.paint_speed_mm_s, m.approach_speed_mm_s, m.air_speed_mm_s])[move]
+    speed[move == PAINT] = level[move == PAINT] * SPEED_STEP_MM_S
     pos = t.positions_mm[keep]
     joints = np.round(t.joints_deg[keep], 6) + 0.0                     # (+ 0.0: no negative zeros)
     branch, config = stroke_configuration(cell.robot, joints, move)

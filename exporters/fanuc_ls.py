@@ -17,7 +17,7 @@ import numpy as np
 
 from ocmg.plugins import Exporter, Option, int_range, parse_bool
 
-from .cycle import (AIR, PAINT, clean, comment_text, euler_deg, header_lines, identifier, number, rows_text,
+from .cycle import (AIR, clean, comment_text, euler_deg, header_lines, identifier, number, rows_text,
                     split_lines, turns)
 
 RESERVED = frozenset("""CALL END IF JMP LBL PAUSE ABORT WAIT SELECT ELSE FOR ENDFOR DO DI RO RI AO AI GO GI UO UI SO SI
@@ -80,8 +80,6 @@ def fanuc_ls(program, options) -> dict[str, bytes]:
     out = options["output"] or cell.tool.spray_output
     config = _config(c.branch, c.config_joints_deg)
     wpr = euler_deg(c.rotations, "xyz")      # W about X, P about Y, R about Z
-    m = cell.motion
-    speed = {PAINT: number(m.paint_speed_mm_s, 0), 1: number(m.approach_speed_mm_s, 0)}
     ext = {"turntable_deg": ("E1", "deg"), "track_mm": ("E2", "mm")}
 
     coords = rows_text("\tX = %.3f mm,\tY = %.3f mm,\tZ = %.3f mm,\n\tW = %.4f deg,\tP = %.4f deg,\tR = %.4f deg",
@@ -126,7 +124,7 @@ def fanuc_ls(program, options) -> dict[str, bytes]:
             if c.move[i] == AIR:
                 body.append(f"J P[{k}] {options['joint_percent']}% {term}{tb} ;")
             else:
-                body.append(f"L P[{k}] {speed[int(c.move[i])]}mm/sec {term}{tb} ;")
+                body.append(f"L P[{k}] {number(c.speed_mm_s[i], 0)}mm/sec {term}{tb} ;")
             if c.dwell_s[i] > 0:
                 body.append(f"WAIT {number(c.dwell_s[i], 2)}(sec) ;")
             positions.append(position(k, i))

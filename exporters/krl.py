@@ -22,7 +22,7 @@ import numpy as np
 
 from ocmg.plugins import Exporter, Option, int_range, parse_bool
 
-from .cycle import (AIR, PAINT, arm_branch, clean, comment_text, euler_deg, header_lines, identifier, number,
+from .cycle import (AIR, arm_branch, clean, comment_text, euler_deg, header_lines, identifier, number,
                     rows_text, split_lines, stroke_start_index)
 
 RESERVED = frozenset("""AND ANIN ANOUT B_AND B_NOT B_OR B_EXOR BOOL BRAKE C_DIS C_ORI C_PTP C_VEL CASE CAST_FROM
@@ -65,9 +65,8 @@ def _frame(p, abc) -> str:
 def _moves(program, options, out: int, targets: range) -> list[list[str]]:
     """The .src lines of each of the targets (comments, trigger, base, speed and blend where they change, move,
     wait), in a module that starts with them: its first base, speed and blend are set where first needed."""
-    c, m = program.targets, program.cell.motion
+    c = program.targets
     apo = np.round(np.minimum(options["apo_mm"], c.blend_mm), 1)
-    vel = {PAINT: m.paint_speed_mm_s / 1000.0, 1: m.approach_speed_mm_s / 1000.0}
     delay = -round(1000 * program.cell.tool.valve_delay_s)        # ms; negative: before the end point
     blocks, base, speed, cdis = [], None, None, float(number(options["apo_mm"], 1))
     for i in targets:
@@ -85,7 +84,7 @@ def _moves(program, options, out: int, targets: range) -> list[list[str]]:
         if c.move[i] == AIR:
             lines.append(f"PTP XP{i}" + ("" if c.stop[i] else " C_PTP"))
         else:
-            v = vel[int(c.move[i])]
+            v = c.speed_mm_s[i] / 1000.0
             if speed != v:
                 lines.append(f"$VEL.CP={number(v, 4)}")
                 speed = v

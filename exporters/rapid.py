@@ -20,7 +20,7 @@ from scipy.spatial.transform import Rotation
 
 from ocmg.plugins import Exporter, Option, int_range, parse_bool
 
-from .cycle import AIR, clean, comment_text, header_lines, identifier, number, rows_text, split_lines
+from .cycle import AIR, PAINT, clean, comment_text, header_lines, identifier, number, rows_text, split_lines
 
 # RAPID reserved words (RAPID Overview, "Reserved words"), compared case-insensitively.
 RESERVED = frozenset("""ALIAS AND BACKWARD CASE CONNECT CONST DEFAULT DIV DO ELSE ELSEIF ENDFOR ENDFUNC ENDIF ENDMODULE
@@ -59,7 +59,8 @@ def _signal(value) -> str:
 
 OPTIONS = (
     Option("zone", "z10", "zonedata of the blended moves (fine or zN)", _zone),
-    Option("speed", None, "painting TCP speed, vN or N mm/s (default: the cell's paint speed)", _speed),
+    Option("speed", None, "painting TCP speed for every stroke, vN or N mm/s (default: the commanded speeds, "
+           "modulated along the strokes)", _speed),
     Option("signal", "doSpray", "digital output that drives the gun (as named in the I/O configuration)", _signal),
     Option("max_lines", MODULE_MAX_LINES, "most lines of one routine module: the program is split between strokes",
            int_range(20)),
@@ -99,11 +100,13 @@ def rapid(program, options) -> dict[str, bytes]:
     # and data share one name space in a RAPID task.
     name = identifier(program.part_name, NAME_LEN - 5, RESERVED | {"main"})
     zone, signal = options["zone"], options["signal"]
-    paint_speed = options["speed"] or cell.motion.paint_speed_mm_s
     quadrant = np.floor(c.config_joints_deg[:, [0, 3, 5]] / 90.0).astype(int)
     cfx = 4 * c.branch[:, 0] + 2 * c.branch[:, 1] + (c.config_joints_deg[:, 4] < 0)
     zones = _zones(zone, c)
-    speeds = {0: "vPaint", 1: "vApproach", 2: "vAir"}
+    m = cell.motion
+    # one speeddata per programmed paint speed (modulated along the strokes); the speed option sets one for all
+    paint = np.full(len(c), float(options["speed"])) if options["speed"] else c.speed_mm_s
+    paint_names = {v: f"vPaint{number(v, 0)}" for v in np.unique(paint[c.move == PAINT])}
     pres_count = len(c.part_to_base)
 
     q = Rotation.from_matrix(c.rotations).as_quat()                       # x, y, z, w
@@ -120,7 +123,7 @@ def rapid(program, options) -> dict[str, bytes]:
         if options["comments"] and c.gun_on[i]:
             body.append(f"    ! path {program.trajectory.path_id[c.sample[i]]}")
         z = zones[i]
-        sp = speeds[int(c.move[i])]
+        sp = paint_names[paint[i]] if c.move[i] == PAINT else ("vApproach", "vAir")[int(c.move[i]) - 1]
         if c.gun_on[i] or c.gun_off[i]:
             trigg = "TriggJ" if c.move[i] == AIR else "TriggL"
             body.append(f"    {trigg} {target},{sp},{'gunOn' if c.gun_on[i] else 'gunOff'},{z},tGun\\WObj:={wobj};")
@@ -159,8 +162,8 @@ def rapid(program, options) -> dict[str, bytes]:
     for p in range(pres_count):
         lines.append(f"  PERS wobjdata wPart{p} := [FALSE,TRUE,\"\","
                      f"{_pose(c.part_to_base[p][:3, 3], c.part_to_base[p][:3, :3])},[[0,0,0],[1,0,0,0]]];")
-    m = cell.motion
-    for var, v in (("vPaint", paint_speed), ("vApproach", m.approach_speed_mm_s), ("vAir", m.air_speed_mm_s)):
+    for var, v in (*((n, v) for v, n in paint_names.items()), ("vApproach", m.approach_speed_mm_s),
+                   ("vAir", m.air_speed_mm_s)):
         lines.append(f"  VAR speeddata {var} := [{number(v, 1)},500,5000,1000];")
     lines += ["", "  PROC main()", *[f"    {r};" for r in routine_names], "  ENDPROC", "ENDMODULE"]
     files[f"{name}.mod"] = ("\n".join(lines) + "\n").encode()

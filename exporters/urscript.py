@@ -47,8 +47,6 @@ def urscript(program, options) -> dict[str, bytes]:
     cell = program.cell
     name = identifier(program.part_name, NAME_LEN, RESERVED).lower()
     out = cell.tool.spray_output if options["output"] is None else options["output"]
-    m = cell.motion
-    speed = {PAINT: m.paint_speed_mm_s / 1000.0, 1: m.approach_speed_mm_s / 1000.0}
     lines = [f"def {name}():", *(f"  # {comment_text(line, 200)}" for line in header_lines(
                  program, exporter, "rotation vector [rx, ry, rz] (axis times angle)", "m, radians, seconds")),
              f"  set_tcp({_pose(c.tool[:3, 3], c.tool[:3, :3])})"]
@@ -57,7 +55,6 @@ def urscript(program, options) -> dict[str, bytes]:
     blend = rows_text("%.4f", clean(np.minimum(options["blend_mm"], c.blend_mm) / 1000.0, 4))
     poses = rows_text("p[%.7f, %.7f, %.7f, %.8f, %.8f, %.8f]", clean(c.positions_mm / 1000.0, 7),
                       clean(Rotation.from_matrix(c.rotations).as_rotvec(), 8))
-    movel_args = {k: f"a={number(options['accel_m_s2'], 3)}, v={number(v, 4)}" for k, v in speed.items()}
     movej_args = f"a={number(options['joint_accel_rad_s2'], 3)}, v={number(options['joint_speed_rad_s'], 3)}"
     if cell.tool.valve_delay_s > 0:
         lines.append(f"  # tool.valve_delay_s {number(cell.tool.valve_delay_s, 3)} s is not compensated: no "
@@ -75,7 +72,8 @@ def urscript(program, options) -> dict[str, bytes]:
             lines.append(f"  movej({target}, {movej_args}, r={r})")
         else:
             fn = "movep" if c.move[i] == PAINT else "movel"
-            lines.append(f"  {fn}({target}, {movel_args[int(c.move[i])]}, r={r})")
+            lines.append(f"  {fn}({target}, a={number(options['accel_m_s2'], 3)}, "
+                         f"v={number(c.speed_mm_s[i] / 1000.0, 4)}, r={r})")
         if c.gun_on[i] or c.gun_off[i]:
             lines.append(f"  set_standard_digital_out({out}, {'True' if c.gun_on[i] else 'False'})")
         if c.dwell_s[i] > 0:

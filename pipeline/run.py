@@ -30,6 +30,7 @@ from .paths import Paths
 from .raster import plan_raster, planning_surface
 from .reach import Reach, reach
 from .repair import repair
+from .modulate import paint_speeds
 from .motion import Trajectory, retime, verify
 from .report import part_report, report_data, write_index
 from .settings import RunSettings, file_sha256
@@ -146,6 +147,11 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
         simple, reached, trajectory, coverage = repaired.paths, repaired.reached, repaired.trajectory, repaired.coverage
         problems = list(repaired.problems)
         lap("repair")
+    modulation = None
+    if coverage is not None and settings.cell.paint.modulate:
+        trajectory, coverage, problems, modulation = modulate(surface, simple, reached, trajectory, coverage,
+                                                              problems, settings, part.mesh, clear)
+        lap("modulate")
     files = export(Program(name, trajectory, settings.cell, reached.part_to_base, config_sha256), settings.exporters)
     lap("export")
 
@@ -161,6 +167,7 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
                   else plan_info["planner"]),
         "plan": plan_info,
         "repair": None if repaired is None else repaired.log,
+        "modulation": modulation,
         "cell": settings.cell.source,
         "robot": settings.cell.robot.name,
         "simulation": settings.sim.to_dict(),  # the cell's gun, paint speed and floor rule, as planned and simulated
@@ -177,6 +184,31 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
     lap("report")
     files["summary.json"] = json_bytes(summary)
     return summary, files
+
+
+def modulate(surface: PaintSurface, paths: Paths, reached: Reach, trajectory: Trajectory, coverage: Coverage,
+             problems: list[str], settings: RunSettings, mesh, clear: Clearance):
+    """The program timed again with modulated paint speeds (ocmg.modulate) and simulated; kept where it lays more
+    film in spec without losing coverage below the lesser of the program's and the repair target. Returns
+    (trajectory, coverage, problems, the modulation's log with both programs' figures and which was kept)."""
+    speeds = paint_speeds(surface, reached, trajectory, settings.cell)
+    if not speeds.log["knots"]:
+        return trajectory, coverage, problems, speeds.log
+    timed = retime(paths, reached, settings.cell, mesh, clear, speeds.paint_speeds_mm_s)
+    painted = simulate_trajectory(surface, timed.positions_mm, timed.approach, timed.time_s, timed.spray,
+                                  settings.sim, groups=timed.presentation)
+    floor = min(coverage.absolute_coverage, settings.repair.target if settings.repair else 1.0)
+    kept = painted.film.in_spec > coverage.film.in_spec and painted.absolute_coverage >= floor - 1e-9
+    log = {**speeds.log, "kept": kept, **{name: {"film_in_spec": round(c.film.in_spec, 4),
+                                                "coverage": round(c.absolute_coverage, 4),
+                                                "cycle_time_s": round(t.duration_s, 2)}
+                                         for name, c, t in (("at_paint_speed", coverage, trajectory),
+                                                            ("modulated", painted, timed))}}
+    if not kept:
+        return trajectory, coverage, problems, log
+    own = set(trajectory.problems) | set(verify(trajectory, settings.cell))
+    problems = [p for p in problems if p not in own] + list(timed.problems) + verify(timed, settings.cell)
+    return timed, painted, list(dict.fromkeys(problems)), log
 
 
 def program_figures(planned: Paths, simple: Paths, reached: Reach, trajectory: Trajectory, coverage: Coverage | None,

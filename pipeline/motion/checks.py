@@ -12,13 +12,12 @@ ACCEL_TOLERANCE = 1.05     # verify(): allowed joint acceleration overshoot (fin
 
 
 def verify(traj: Trajectory, cell: CellConfig) -> list[str]:
-    """Check a trajectory against the cell: painting TCP speed within 1% of the cap (reported speed and finite
-    differences), joints (and the track) within limits, joint and track velocities (1%) and accelerations (5%,
+    """Check a trajectory against the cell: painting TCP speed within 1% of the commanded speed (reported speed and
+    finite differences), and that within the cell's paint speed (or its [paint] max_speed_mm_s when modulated), joints (and the track) within limits, joint and track velocities (1%) and accelerations (5%,
     finite differences),
     time steps, and spray only on painting samples. Returns one line per problem; empty when all hold."""
     out = []
     t, q = traj.time_s, traj.joints_deg
-    cap = cell.motion.paint_speed_mm_s
     dt = np.diff(t)
     if len(dt) and (dt <= 0).any():
         out.append(f"time does not increase at {int((dt <= 0).sum())} samples")
@@ -27,14 +26,23 @@ def verify(traj: Trajectory, cell: CellConfig) -> list[str]:
     if (traj.spray & (traj.path_id < 0)).any():
         out.append("the gun is on outside a painting path")
     paint = traj.spray
-    if paint.any() and traj.speed_mm_s[paint].max() > SPEED_TOLERANCE * cap:
-        out.append(f"TCP speed {traj.speed_mm_s[paint].max():.1f} mm/s exceeds the paint speed {cap:g} mm/s by "
-                   f"more than {100 * (SPEED_TOLERANCE - 1):.0f}%")
+    cap = traj.commanded_mm_s(cell.motion.paint_speed_mm_s)     # the commanded paint speed per sample (modulated or the cell's)
+    over = traj.speed_mm_s[paint] / cap[paint] if paint.any() else np.zeros(0)
+    if len(over) and over.max() > SPEED_TOLERANCE:
+        k = np.flatnonzero(paint)[int(np.argmax(over))]
+        out.append(f"TCP speed {traj.speed_mm_s[k]:.1f} mm/s exceeds the commanded paint speed {cap[k]:g} mm/s "
+                   f"by more than {100 * (SPEED_TOLERANCE - 1):.0f}%")
+    top = max(cell.motion.paint_speed_mm_s, cell.paint.max_speed_mm_s if cell.paint.modulate else 0.0)
+    if paint.any() and cap[paint].max() > SPEED_TOLERANCE * top:
+        out.append(f"a commanded paint speed of {cap[paint].max():.1f} mm/s exceeds the cell's {top:g} mm/s")
     same = paint[1:] & paint[:-1] & (traj.path_id[1:] == traj.path_id[:-1])
     if same.any():
         fd = np.linalg.norm(np.diff(traj.positions_mm, axis=0), axis=1)[same] / dt[same]
-        if fd.max() > SPEED_TOLERANCE * cap:
-            out.append(f"TCP moves {fd.max():.1f} mm/s between painting samples, above the paint speed {cap:g}")
+        limit = np.maximum.reduce([cap[1:], cap[:-1], np.r_[cap[2:], 0.0], np.r_[0.0, cap[:-2]]])[same]
+        if (fd > SPEED_TOLERANCE * limit).any():
+            k = int(np.argmax(fd / limit))
+            out.append(f"TCP moves {fd[k]:.1f} mm/s between painting samples, above the commanded paint speed "
+                       f"{limit[k]:g}")
     lim = cell.robot.limits_deg
     for j in range(6):
         lo, hi = q[:, j].min(), q[:, j].max()

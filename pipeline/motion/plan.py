@@ -46,7 +46,7 @@ class _Move:
     track_mm: np.ndarray
     path_id: int
     presentation: int
-    speed_mm_s: float
+    speed_mm_s: float | np.ndarray   # one TCP speed, or one per sample (m,) for a painting move whose speed is modulated
     wait_s: float = 0.0
     paint: tuple[int, int] | None = None
 
@@ -72,9 +72,12 @@ def _order(rch: Reach, cell: CellConfig) -> list:
     return out
 
 
-def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None, clear: Clearance | None = None) -> Trajectory:
+def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None, clear: Clearance | None = None,
+           paint_speeds_mm_s: np.ndarray | None = None) -> Trajectory:
     """Time the whole job. mesh: the part (trimesh, part frame, mm) for the clearance checks; None skips them.
     clear: the Clearance of an earlier retime of this part, reused where it fits (same mesh, cell and placement).
+    paint_speeds_mm_s: (D,) the paint speed at each dense sample of rch (ocmg.modulate); None: the cell's paint
+    speed everywhere. A piece's run-in and run-out run at the speed of its first and last sample.
 
     The body check at the timed samples can find a touch the checks while planning did not (they test postures a
     little apart, and a grazing capsule flickers between them): the steps between postures where that happens are
@@ -88,7 +91,7 @@ def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None, clear: Clearan
                             f"from presentation {pc.presentation}, with no reachable neighbour; not painted")
     clear = Clearance.reuse(clear, mesh, cell, rch.part_to_base)
     for attempt in range(REPLANS + 1):
-        moves, notes, left_out = _plan(rch, cell, clear, paths.n_paths)
+        moves, notes, left_out = _plan(rch, cell, clear, paths.n_paths, paint_speeds_mm_s)
         chunks, hits = _time_checked(cell, moves, clear)
         if attempt == REPLANS or not _mark_hit_steps(moves, chunks, hits, clear):
             break
@@ -115,7 +118,7 @@ def _split_known(rch: Reach, pc: Piece, clear: Clearance, problems: list) -> lis
     return out
 
 
-def _plan(rch: Reach, cell: CellConfig, clear: Clearance, n_paths: int):
+def _plan(rch: Reach, cell: CellConfig, clear: Clearance, n_paths: int, paint_speeds_mm_s: np.ndarray | None):
     """The moves of the program (see the module docstring) -> (moves, problems, left_out)."""
     problems: list[str] = []
     home = np.asarray(cell.home_deg, float)
@@ -174,7 +177,11 @@ def _plan(rch: Reach, cell: CellConfig, clear: Clearance, n_paths: int):
         if len(approach) > 1:
             moves.append(_Move("approach", approach, np.full(len(approach), t0), -1, p, m.approach_speed_mm_s))
         first = len(run_in) - 1
-        moves.append(_Move("paint", stroke, stroke_track, pc.path, p, m.paint_speed_mm_s,
+        speed = m.paint_speed_mm_s
+        if paint_speeds_mm_s is not None:
+            sp = paint_speeds_mm_s[pc.dense]
+            speed = np.r_[np.full(len(run_in) - 1, sp[0]), sp, np.full(len(ln.run_out) - 1, sp[-1])]
+        moves.append(_Move("paint", stroke, stroke_track, pc.path, p, speed,
                            paint=(first, first + len(pc.joints_deg) - 1)))
         if len(retract) > 1:
             moves.append(_Move("retract", retract, np.full(len(retract), t1), -1, p, m.approach_speed_mm_s))
@@ -216,7 +223,8 @@ def _time_checked(cell: CellConfig, moves: list[_Move], clear: Clearance):
 
 def _move_key(mv: _Move) -> tuple:
     """What a move's timing depends on."""
-    return (mv.kind, mv.path_id, mv.presentation, mv.speed_mm_s, mv.wait_s, mv.paint, mv.joints_deg.tobytes(),
+    return (mv.kind, mv.path_id, mv.presentation, np.asarray(mv.speed_mm_s).tobytes(), mv.wait_s, mv.paint,
+            mv.joints_deg.tobytes(),
             mv.track_mm.tobytes())
 
 
@@ -252,7 +260,7 @@ def _join(cell: CellConfig, rch: Reach, moves: list[_Move], chunks: list[dict], 
         pending_change = False
         t0 += c["duration"]
     cat = {k: np.concatenate([c[k][c["sel"]] for c in keep])
-           for k in ("t", "q", "track", "xyz", "speed", "change", "spray", "path", "pres", "hits")}
+           for k in ("t", "q", "track", "xyz", "speed", "command", "change", "spray", "path", "pres", "hits")}
     tcp = cell.tcp_poses(cat["q"])                                      # robot base frame
     to_part = clear.to_part(cat["pres"], cat["track"])
     positions = np.einsum("nij,nj->ni", to_part[:, :3, :3], tcp[:, :3, 3]) + to_part[:, :3, 3]
@@ -260,7 +268,8 @@ def _join(cell: CellConfig, rch: Reach, moves: list[_Move], chunks: list[dict], 
     _final_check(clear, cat["q"], cat["track"], cat["pres"], cat["spray"], cat["path"], cat["hits"], rch, positions,
                  problems)
     return Trajectory(time_s=cat["t"], path_id=cat["path"].astype(int), positions_mm=positions, approach=approach,
-                      speed_mm_s=cat["speed"], spray=cat["spray"].astype(bool), presentation=cat["pres"].astype(int),
+                      speed_mm_s=cat["speed"], command_mm_s=cat["command"], spray=cat["spray"].astype(bool),
+                      presentation=cat["pres"].astype(int),
                       presentation_change=cat["change"], joints_deg=cat["q"], tcp_pose_base=tcp,
                       problems=tuple(dict.fromkeys(problems)), track_mm=cat["track"], left_out=left_out)
 
@@ -275,10 +284,23 @@ def _timed(cell: CellConfig, mv: _Move, monotone: bool = False) -> dict:
         fn, duration, t_at = time_move(cell, mv.joints_deg, mv.track_mm, mv.speed_mm_s, optimal=mv.kind == "paint",
                                        monotone=monotone)
     dt = cell.motion.sample_dt_s
+    speeds = np.asarray(mv.speed_mm_s, float)
+    if speeds.ndim and mv.paint is not None and duration > 0:
+        # modulated speeds above the paint speed that the joints cannot follow: command what they do there (down
+        # to the paint speed; below it, the gun goes off as at the paint speed)
+        a, b = mv.paint
+        held = np.maximum(fn(t_at[a:b + 1])[3], cell.motion.paint_speed_mm_s)
+        if (held < PAINT_SPEED_SHARE * speeds[a:b + 1]).any():
+            speeds = speeds.copy()
+            speeds[a:b + 1] = np.minimum(speeds[a:b + 1], held)
+            fn, duration, t_at = time_move(cell, mv.joints_deg, mv.track_mm, speeds, monotone=monotone)
+
+    def commanded(t):   # the commanded TCP speed at times t (between the move's samples: linear)
+        return np.interp(t, t_at, speeds) if speeds.ndim else np.full(len(t), float(speeds))
     windows, late, open_mm = [], (0.0, 0.0), (None, None)
     if mv.paint is not None and duration > 0:   # the piece, between its first and last sample, at paint speed
         on, off = float(t_at[mv.paint[0]]), float(t_at[mv.paint[1]])
-        windows = spray_windows(lambda t: fn(t)[3], on, off, PAINT_SPEED_SHARE * mv.speed_mm_s, dt)
+        windows = spray_windows(lambda t: fn(t)[3] / commanded(t), on, off, PAINT_SPEED_SHARE, dt)
 
         def xyz_at(t):
             return fn(t)[2]
@@ -291,7 +313,8 @@ def _timed(cell: CellConfig, mv: _Move, monotone: bool = False) -> dict:
         late = unsprayed_ends_mm(xyz_at, on, off, windows)
     ts, spray = sample_times(duration, dt, windows)
     q, track, xyz, speed = fn(ts)
-    return dict(t=ts, q=q, track=track, xyz=xyz, speed=speed, spray=spray, path=np.where(spray, mv.path_id, -1),
+    return dict(t=ts, q=q, track=track, xyz=xyz, speed=speed, command=commanded(ts), spray=spray,
+                path=np.where(spray, mv.path_id, -1),
                 pres=np.full(len(ts), mv.presentation), duration=duration, t_at=t_at, unsprayed_ends_mm=late,
                 open_ends_mm=open_mm)
 

@@ -69,10 +69,11 @@ def _acceleration_bound(acc: tuple) -> tcon.JointAccelerationConstraint:
     return tcon.JointAccelerationConstraint(np.stack([-acc, acc], 1))
 
 
-def _toppra(path, grid: np.ndarray, vel: np.ndarray, acc: np.ndarray, cap_m_s: float):
+def _toppra(path, grid: np.ndarray, vel: np.ndarray, acc: np.ndarray, cap_m_s: np.ndarray):
     """One toppra solve on the 10-channel path. Velocity limits per gridpoint: the joints' own, none on x, y, z,
     and on u the bound that makes |d xyz/dt| = |xyz'(s)| ds/dt <= cap exactly at each gridpoint
-    (u' ds/dt <= cap u' / |xyz'|). Returns toppra's problem data (gridpoints, sd_vec), None if infeasible."""
+    (u' ds/dt <= cap u' / |xyz'|); cap_m_s (G,) per gridpoint. Returns toppra's problem data (gridpoints, sd_vec),
+    None if infeasible."""
     rate = path(grid, 1)
     tcp_rate = np.linalg.norm(rate[:, 6:9], axis=1)
     vlim = np.tile(vel, (len(grid), 1))
@@ -87,9 +88,9 @@ def _toppra(path, grid: np.ndarray, vel: np.ndarray, acc: np.ndarray, cap_m_s: f
     return data if data.return_code == talgo.ParameterizationReturnCode.Ok else None
 
 
-def _overshoot(path, data, vel: np.ndarray, acc: np.ndarray, cap_m_s: float) -> np.ndarray:
+def _overshoot(path, data, vel: np.ndarray, acc: np.ndarray, cap_at) -> np.ndarray:
     """(G - 1,) bool: grid intervals where, between the gridpoints (at 1/4, 1/2, 3/4), a velocity, acceleration
-    or the TCP cap is exceeded by more than 1%. toppra holds them at the gridpoints only."""
+    or the TCP cap (cap_at: s -> m/s) is exceeded by more than 1%. toppra holds them at the gridpoints only."""
     g, x, u = data.gridpoints, data.sd_vec ** 2, data.sdd_vec
     frac = np.array([0.25, 0.5, 0.75])
     si = (g[:-1, None] + np.diff(g)[:, None] * frac).ravel()
@@ -99,7 +100,7 @@ def _overshoot(path, data, vel: np.ndarray, acc: np.ndarray, cap_m_s: float) -> 
     a = np.abs(d1 * ui[:, None] + d2 * xi[:, None]) / acc
     axes = np.r_[0:6, 10:d1.shape[1]]                                         # joints and the track
     v = np.abs(d1[:, axes]) * np.sqrt(xi)[:, None] / vel[axes]
-    tcp = np.linalg.norm(d1[:, 6:9], axis=1) * np.sqrt(xi) / cap_m_s
+    tcp = np.linalg.norm(d1[:, 6:9], axis=1) * np.sqrt(xi) / cap_at(si)
     worst = np.maximum.reduce([np.delete(a, 9, axis=1).max(1), v.max(1), tcp])
     return (worst > 1.01).reshape(-1, len(frac)).any(1)
 
@@ -149,10 +150,11 @@ def _limits(cell: CellConfig) -> tuple[np.ndarray, np.ndarray]:
 
 class _TimingPath:
     """One move as a path for timing: the spline (cubic, or monotone) of [6 joints, TCP x, y, z, TCP travel u,
-    (track)] over the path parameter s, its limits per channel and the TCP cap."""
+    (track)] over the path parameter s, its limits per channel and the TCP cap: one speed, or one per given
+    sample (m,) (a painting move whose speed is modulated), linear in s between them."""
 
-    def __init__(self, cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, speed_mm_s: float,
-                 monotone: bool = False):
+    def __init__(self, cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray,
+                 speed_mm_s: float | np.ndarray, monotone: bool = False):
         self.with_track = cell.track is not None
         self.fixed_track = float(track_mm[0])
         joints_deg, track_mm, given = fill_steps(joints_deg, track_mm)    # through the postures the checks passed
@@ -174,12 +176,18 @@ class _TimingPath:
         self.s = s
         self.path = _SplinePath(s, np.concatenate(channels, axis=1), monotone)
         self.vel, self.acc = _limits(cell)
-        self.cap = speed_mm_s / 1000.0
         self.s_given = s[np.cumsum(keep) - 1][given]
+        caps = np.broadcast_to(np.asarray(speed_mm_s, float) / 1000.0, (len(given),))
+        self.cap = float(caps.max())
+        self._cap_s = (self.s_given, caps)
         # (TCP travel, not s: s also counts joint travel, which would add a gridpoint to nearly every 10 mm step)
         per_knot = np.maximum(np.ceil(np.diff(u) * 1000.0 * GRID_DENSITY / cell.motion.grid_mm - 1e-6),
                               np.ceil(np.degrees(np.abs(np.diff(q, axis=0)).max(1)) / GRID_JOINT_DEG)).astype(int)
         self.grid = _subdivide(s, np.maximum(per_knot, 1))
+
+    def cap_at(self, s: np.ndarray) -> np.ndarray:
+        """The TCP cap (m/s) at path parameters s."""
+        return np.interp(s, *self._cap_s)
 
     def sampler(self, channels_of_t, duration: float):
         """t -> (joints_deg, track_mm, tcp_cell_mm, speed_mm_s), given t -> the channels and their rates."""
@@ -191,9 +199,10 @@ class _TimingPath:
         return sample
 
 
-def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, speed_mm_s: float,
+def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, speed_mm_s: float | np.ndarray,
               optimal: bool = True, monotone: bool = False):
-    """Time one rest-to-rest move (joints (m, 6) deg, track positions (m,) mm). Returns a function
+    """Time one rest-to-rest move (joints (m, 6) deg, track positions (m,) mm) under a TCP speed cap (one, or one
+    per sample (m,): toppra holds it at each gridpoint, linear between the samples). Returns a function
     t -> (joints_deg, track_mm, tcp_cell_mm, speed_mm_s), the duration (s) and t_at (m,), the time (s) at which each
     given sample is passed (where a stretch of the move starts and ends). The path parameter s grows smoothly
     with the TCP travel (m) and the joint travel (0.05 m per radian), so that every sample advances it and it has no
@@ -212,10 +221,10 @@ def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, sp
         return _profile(mv)
     grid = mv.grid
     for attempt in range(REFINE_ROUNDS + 1):
-        data = _toppra(mv.path, grid, mv.vel, mv.acc, mv.cap)
+        data = _toppra(mv.path, grid, mv.vel, mv.acc, mv.cap_at(grid))
         if data is None:
             raise RuntimeError(f"toppra found no feasible timing for a {mv.s[-1] * 1000:.0f} mm move")
-        over = _overshoot(mv.path, data, mv.vel, mv.acc, mv.cap)
+        over = _overshoot(mv.path, data, mv.vel, mv.acc, mv.cap_at)
         if not over.any() or attempt == REFINE_ROUNDS:
             break
         grid = _subdivide(grid, np.where(over, 4, 1))

@@ -25,6 +25,9 @@ class Trajectory:
     track_mm:       (n,) position of the robot on its linear track (7th axis); zeros in a cell without a track.
     left_out:       (path, dense samples) of each reached piece left unpainted: no air move clear of the part
                     reaches it.
+    command_mm_s:   (n,) the commanded TCP speed of the sample's move: the paint speed there (modulated, see
+                    ocmg.modulate), the approach or the air speed; what the exporters program. None: timed
+                    without one (see commanded_mm_s).
     """
 
     time_s: np.ndarray
@@ -40,10 +43,18 @@ class Trajectory:
     problems: tuple[str, ...]
     track_mm: np.ndarray = None  # type: ignore[assignment]  # None -> zeros (no track)
     left_out: tuple[tuple[int, int], ...] = ()
+    command_mm_s: np.ndarray = None  # type: ignore[assignment]
 
     def __post_init__(self):
         if self.track_mm is None:
             object.__setattr__(self, "track_mm", np.zeros(len(self.time_s)))
+
+
+    def commanded_mm_s(self, paint_speed_mm_s: float) -> np.ndarray:
+        """(n,) the commanded TCP speed per sample; paint_speed_mm_s everywhere for a trajectory without one."""
+        if self.command_mm_s is None:
+            return np.full(len(self.time_s), float(paint_speed_mm_s))
+        return np.asarray(self.command_mm_s, float)
 
     @property
     def duration_s(self) -> float:

@@ -32,6 +32,18 @@ def _fan_axes(approach: np.ndarray, travel: np.ndarray | None) -> np.ndarray:
 def deposit_with_rays(surface: PaintSurface, positions_mm: np.ndarray, approach: np.ndarray, dwell_s: np.ndarray,
                       gun: GunConfig, travel: np.ndarray | None, chunk_poses: int) -> tuple[np.ndarray, int]:
     """deposit() plus the number of visibility rays cast."""
+    thickness = np.zeros(surface.n_faces)
+    n_rays = 0
+    for _, face, film, rays in deposits(surface, positions_mm, approach, dwell_s, gun, travel, chunk_poses):
+        thickness += np.bincount(face, weights=film, minlength=surface.n_faces)
+        n_rays += rays
+    return thickness, n_rays
+
+
+def deposits(surface: PaintSurface, positions_mm: np.ndarray, approach: np.ndarray, dwell_s: np.ndarray,
+             gun: GunConfig, travel: np.ndarray | None, chunk_poses: int):
+    """The film each pose lays on each face it reaches, chunk by chunk: yields (pose (n,), face (n,), film_um (n,),
+    visibility rays cast) for the pairs that see each other (arguments as deposit())."""
     positions_mm = np.asarray(positions_mm, float)
     approach = _unit(np.asarray(approach, float))
     dwell_s = np.asarray(dwell_s, float)
@@ -51,8 +63,6 @@ def deposit_with_rays(surface: PaintSurface, positions_mm: np.ndarray, approach:
     elliptical = gun.radius_along_mm is not None and gun.radius_along_mm != gun.radius_mm
     across = _fan_axes(approach, travel) if elliptical else None
     sections = cone_sections(max(ka, kb), gun.standoff_mm, gun.max_range_mm)
-    thickness = np.zeros(surface.n_faces)
-    n_rays = 0
     for s in range(0, len(active), chunk_poses):
         pose, face, d, h, dd = candidate_pairs(surface, nozzles, approach, active[s:s + chunk_poses], sections,
                                            max(ka, kb))
@@ -70,13 +80,11 @@ def deposit_with_rays(surface: PaintSurface, positions_mm: np.ndarray, approach:
             continue
         dist = np.sqrt(dd)
         seen = surface.visible(nozzles[pose], d / dist[:, None], dist)
-        n_rays += len(face)
         # incidence = cos(ray, normal) / cos(ray, axis) = (facing / dist) / (h / dist)
         rate = gun.flow_um_mm2_s * gun.profile_value(rho2) * facing / h
         if gun.distance_falloff:
             rate = rate * (gun.standoff_mm / np.maximum(h, gun.near_mm)) ** 2
-        thickness += np.bincount(face[seen], weights=(rate * dwell_s[pose])[seen], minlength=surface.n_faces)
-    return thickness, n_rays
+        yield pose[seen], face[seen], (rate * dwell_s[pose])[seen], len(face)
 
 
 def deposit(surface: PaintSurface, positions_mm: np.ndarray, approach: np.ndarray, dwell_s: np.ndarray,

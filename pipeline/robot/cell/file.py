@@ -130,6 +130,10 @@ def cell_from_dict(data: dict, source: str = "<cell>", relative_to: Path | None 
     kw = _build(source, values, "track" in data)
     if kw.get("track") is not None and not kw["track"].min_mm <= kw["track"].max_mm:
         _fail(source, "track.min_mm", "must not exceed track.max_mm")
+    paint, speed = kw.get("paint", PaintConfig()), kw.get("motion", MotionConfig()).paint_speed_mm_s
+    if not paint.min_speed_mm_s <= speed <= paint.max_speed_mm_s:
+        _fail(source, "paint.min_speed_mm_s", f"the paint speed {speed:g} mm/s must lie within min_speed_mm_s "
+              f"{paint.min_speed_mm_s:g} .. max_speed_mm_s {paint.max_speed_mm_s:g}")
     return CellConfig(robot=robot, robot_ref=robot_ref, source=source, **kw)
 
 

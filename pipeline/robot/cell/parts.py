@@ -128,11 +128,16 @@ class PaintConfig:
     stroke's end less run-in (or run-out) than the TCP needs to reach paint speed, "spray" keeps the gun on there
     while it accelerates (a heavier film over those millimetres, listed as a problem) and "leave" switches it on
     only at paint speed (that end unpainted, listed): an unpainted corner inside a shelf is a reject, a heavier one
-    is usually not."""
+    is usually not. modulate: see below."""
 
     target_um: float | None = None
     tolerance: float = 0.2
     without_run_in: str = "spray"
+    # modulate: paint speeds along each stroke chosen to bring the film into the band (ocmg.modulate), between
+    # min_speed_mm_s and max_speed_mm_s (the paint speed must lie between them); False paints at the paint speed.
+    modulate: bool = True
+    min_speed_mm_s: float = 150.0
+    max_speed_mm_s: float = 400.0
 
 
 @dataclass(frozen=True)

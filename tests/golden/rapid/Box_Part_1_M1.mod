@@ -30,8 +30,8 @@ MODULE Box_Part_1_M1
     MoveJ p1,vAir,fine,tGun\WObj:=wPart0;
     MoveL p2,vApproach,fine,tGun\WObj:=wPart0;
     ! path 0
-    TriggL p3,vPaint,gunOn,z10,tGun\WObj:=wPart0;
-    TriggL p4,vPaint,gunOff,fine,tGun\WObj:=wPart0;
+    TriggL p3,vPaint250,gunOn,z10,tGun\WObj:=wPart0;
+    TriggL p4,vPaint250,gunOff,fine,tGun\WObj:=wPart0;
     MoveL p5,vApproach,fine,tGun\WObj:=wPart0;
     MoveJ p6,vAir,fine,tGun\WObj:=wPart0;
     ! presentation 2: turntable at 180.0 deg (eax_a)
@@ -40,8 +40,8 @@ MODULE Box_Part_1_M1
     MoveJ p8,vAir,fine,tGun\WObj:=wPart2;
     MoveL p9,vApproach,fine,tGun\WObj:=wPart2;
     ! path 1
-    TriggL p10,vPaint,gunOn,z10,tGun\WObj:=wPart2;
-    TriggL p11,vPaint,gunOff,fine,tGun\WObj:=wPart2;
+    TriggL p10,vPaint250,gunOn,z10,tGun\WObj:=wPart2;
+    TriggL p11,vPaint250,gunOff,fine,tGun\WObj:=wPart2;
     MoveL p12,vApproach,fine,tGun\WObj:=wPart2;
     MoveJ p13,vAir,fine,tGun\WObj:=wPart2;
   ENDPROC
