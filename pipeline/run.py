@@ -201,6 +201,7 @@ def modulate(surface: PaintSurface, paths: Paths, reached: Reach, trajectory: Tr
     kept = painted.film.in_spec > coverage.film.in_spec and painted.absolute_coverage >= floor - 1e-9
     log = {**speeds.log, "kept": kept, **{name: {"film_in_spec": round(c.film.in_spec, 4),
                                                 "coverage": round(c.absolute_coverage, 4),
+                                                "spray_time_s": round(spray_time_s(t), 2),
                                                 "cycle_time_s": round(t.duration_s, 2)}
                                          for name, c, t in (("at_paint_speed", coverage, trajectory),
                                                             ("modulated", painted, timed))}}
@@ -214,14 +215,13 @@ def modulate(surface: PaintSurface, paths: Paths, reached: Reach, trajectory: Tr
 def program_figures(planned: Paths, simple: Paths, reached: Reach, trajectory: Trajectory, coverage: Coverage | None,
                     settings: RunSettings) -> dict:
     """The summary's account of a part's program: paths, times, coverage, what the robot does not reach, placement."""
-    spray_dt = np.diff(trajectory.time_s, prepend=trajectory.time_s[:1])
     unreachable = unreachable_runs(reached.unreachable)
     return {
         "n_paths": int(simple.n_paths),
         "n_poses": int(len(simple.path_ids)),
         "n_poses_before_rdp": int(len(planned.path_ids)),
         "path_length_mm": round(float(simple.lengths_mm().sum()), 1),
-        "spray_time_s": round(float(spray_dt[trajectory.spray].sum()), 2),
+        "spray_time_s": round(spray_time_s(trajectory), 2),
         "cycle_time_s": round(trajectory.duration_s, 2),
         "coverage": None if coverage is None else round(coverage.absolute_coverage, 4),
         "coverage_figures": None if coverage is None else
@@ -237,6 +237,11 @@ def program_figures(planned: Paths, simple: Paths, reached: Reach, trajectory: T
         "presentations_used": sorted({int(p) for p in reached.presentation if p >= 0}),
         "placement": reached.placement_dict(settings.cell),
     }
+
+
+def spray_time_s(trajectory: Trajectory) -> float:
+    """Seconds the gun is on."""
+    return float(np.diff(trajectory.time_s, prepend=trajectory.time_s[:1])[trajectory.spray].sum())
 
 
 def unreachable_runs(unreachable) -> list[dict]:
