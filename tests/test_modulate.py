@@ -1,12 +1,13 @@
 """Speed modulation: paint speeds along the strokes that bring an uneven film into the paint specification's band,
 held by the timed program where the gun sprays, and programmed by the exporters."""
+import re
 from dataclasses import replace
 
 import numpy as np
 import pytest
 import trimesh
 
-from ocmg.exporters import rapid
+from ocmg.exporters import fanuc_ls, krl, rapid, urscript
 from ocmg.exporters.cycle import PAINT
 from ocmg.modulate import feasible, paint_speeds
 from ocmg.motion import retime, verify
@@ -81,3 +82,20 @@ def test_exporters_program_the_modulated_speeds(overlapping):
     exporter = rapid.exporter
     main = exporter.export(program, exporter.resolve_options({}))["plate.mod"].decode()
     assert main.count("VAR speeddata vPaint") == len(np.unique(c.speed_mm_s[paint]))
+
+
+def test_every_controller_format_carries_the_modulated_paint_speeds(overlapping):
+    cell, paths, r, plain, modulated, before, after, speeds = overlapping
+    program = Program("plate", modulated, cell, r.part_to_base, "sha")
+    wanted = set(np.round(program.targets.speed_mm_s[program.targets.move == PAINT], 1))
+
+    def text(exporter):
+        return "\n".join(d.decode() for d in exporter.export(program, exporter.resolve_options({})).values())
+    found = {
+        "krl": {round(1000 * float(v), 1) for v in re.findall(r"\$VEL\.CP=([0-9.]+)", text(krl.exporter))},
+        "fanuc-ls": {float(v) for v in re.findall(r"^\s*\d+:L P\[\d+\] ([0-9.]+)mm/sec", text(fanuc_ls.exporter),
+                                                  re.M)},
+        "urscript": {round(1000 * float(v), 1) for v in re.findall(r"movep\(.*v=([0-9.]+)", text(urscript.exporter))},
+    }
+    for name, got in found.items():
+        assert wanted <= got, f"{name} misses paint speeds {sorted(wanted - got)}"
