@@ -255,3 +255,24 @@ def test_a_stroke_with_no_room_for_its_run_in_is_sprayed_from_its_first_pose_or_
         assert 5.0 < start < 31.0 and at_speed.all()
         assert any("start (" in p and "is not sprayed" in p for p in traj.problems), traj.problems
     assert np.mean(at_speed) > 0.95
+
+
+def test_where_the_joints_hold_a_straight_stroke_slower_the_gun_stays_on_at_a_programmed_slower_speed(one_metre):
+    cell, box, paths, r, traj = one_metre
+    on = traj.spray
+    # J1's rate at the paint speed along the stroke peaks where the stroke passes closest to the base axis: a J1
+    # limit between its rate at the ends and that peak holds the middle of the stroke slower
+    rate = np.abs(np.diff(traj.joints_deg[on, 0])) / np.diff(traj.time_s[on])
+    ends = max(rate[:5].max(), rate[-5:].max())
+    assert rate.max() > 1.1 * ends
+    limit = 0.5 * (rate.max() + ends)
+    slow_j1 = replace(cell.robot, velocity_deg_s=(limit,) + tuple(cell.robot.velocity_deg_s[1:]))
+    slow = retime(paths, r, cell.with_robot(slow_j1), box)
+    on = slow.spray
+    command = slow.commanded_mm_s(250.0)
+    assert not any("straight stretch" in p for p in slow.problems)     # no gap where J1 holds it slower
+    sprayed = np.linalg.norm(np.diff(slow.positions_mm, axis=0), axis=1)[on[1:] & on[:-1]].sum()
+    assert sprayed > 0.98 * 1000.0
+    assert command[on].min() < 0.97 * 250.0 and command[on].min() >= cell.paint.min_speed_mm_s
+    assert np.abs(slow.speed_mm_s[on] / command[on] - 1).max() <= 0.02
+    assert verify(slow, cell.with_robot(slow_j1)) == []

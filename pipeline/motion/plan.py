@@ -27,13 +27,14 @@ from ..robot.cell import CellConfig
 from .clearance import Clearance
 from .piece_lines import air_ends, piece_lines
 from .route import air, check_direct
-from .spray import (PAINT_SPEED_SHARE, open_ends, sample_times, speed_notes, spray_windows, travel_mm,
-                    unsprayed_ends_mm)
+from .spray import (PAINT_SPEED_SHARE, open_ends, sample_times, speed_notes, spray_windows, straight_runs,
+                    travel_mm, unsprayed_ends_mm)
 from .timing import hold, time_move
 from .trajectory import Trajectory
 
 
 REPLANS = 2      # plans made again around body touches that only the timed samples found
+HOLD_ROUNDS = 3  # timings of a painting move with the speeds its joints hold on straight stretches (_held_speeds)
 
 
 @dataclass
@@ -285,15 +286,12 @@ def _timed(cell: CellConfig, mv: _Move, monotone: bool = False) -> dict:
                                        monotone=monotone)
     dt = cell.motion.sample_dt_s
     speeds = np.asarray(mv.speed_mm_s, float)
-    if speeds.ndim and mv.paint is not None and duration > 0:
-        # modulated speeds above the paint speed that the joints cannot follow: command what they do there (down
-        # to the paint speed; below it, the gun goes off as at the paint speed)
-        a, b = mv.paint
-        held = np.maximum(fn(t_at[a:b + 1])[3], cell.motion.paint_speed_mm_s)
-        if (held < PAINT_SPEED_SHARE * speeds[a:b + 1]).any():
-            speeds = speeds.copy()
-            speeds[a:b + 1] = np.minimum(speeds[a:b + 1], held)
-            fn, duration, t_at = time_move(cell, mv.joints_deg, mv.track_mm, speeds, monotone=monotone)
+    for _ in range(HOLD_ROUNDS if mv.paint is not None and duration > 0 else 0):
+        slower = _held_speeds(cell, fn, t_at, speeds, mv.paint)   # each round's new ramps may be held slower too
+        if slower is None:
+            break
+        speeds = slower
+        fn, duration, t_at = time_move(cell, mv.joints_deg, mv.track_mm, speeds, monotone=monotone)
 
     def commanded(t):   # the commanded TCP speed at times t (between the move's samples: linear)
         return np.interp(t, t_at, speeds) if speeds.ndim else np.full(len(t), float(speeds))
@@ -317,6 +315,26 @@ def _timed(cell: CellConfig, mv: _Move, monotone: bool = False) -> dict:
                 path=np.where(spray, mv.path_id, -1),
                 pres=np.full(len(ts), mv.presentation), duration=duration, t_at=t_at, unsprayed_ends_mm=late,
                 open_ends_mm=open_mm)
+
+
+def _held_speeds(cell: CellConfig, fn, t_at: np.ndarray, speeds: np.ndarray, paint: tuple[int, int]):
+    """Where the robot's joints hold the TCP below the commanded speed on a straight stretch of a piece (near the
+    wrist singularity, or at the edge of the reach), the speeds per sample of the move (m,) that command what the
+    joints do there, down to the cell's [paint] min_speed_mm_s, so that the gun stays on at a slower, programmed
+    speed instead of leaving a gap for repair; None where nothing changes. Slowing for a corner is left alone: the
+    gun goes off there (a heavy spot otherwise)."""
+    a, b = paint
+    command = np.broadcast_to(speeds, (len(t_at),))[a:b + 1]
+    _, _, xyz, held = fn(t_at[a:b + 1])
+    slow = np.zeros(len(command), bool)
+    for i, j in straight_runs(xyz, held < PAINT_SPEED_SHARE * command):
+        slow[i:j] = True
+    slow &= held >= cell.paint.min_speed_mm_s
+    if not slow.any():
+        return None
+    out = np.array(np.broadcast_to(speeds, (len(t_at),)), float)
+    out[a:b + 1][slow] = held[slow]
+    return out
 
 
 def _final_check(clear: Clearance, q, track, pres, spray, path, hits, rch: Reach, positions, problems: list) -> None:

@@ -1,9 +1,12 @@
-"""When the gun sprays within a timed painting move: over the piece, and only where the TCP is at paint speed.
+"""When the gun sprays within a timed painting move: over the piece, and only where the TCP is at the commanded speed.
 
 A gun left on while the TCP slows (into a raster turn, at the end of a stroke, where the joints cannot keep up)
 lays a heavy spot, so the gun is switched off wherever the speed falls below PAINT_SPEED_SHARE of the commanded
-paint speed and on again once it is back; but where a piece's run-in or run-out is too short for the TCP to reach
-paint speed (the part or the robot's limits cut it), the cell's paint.without_run_in may keep the gun on there.
+paint speed and on again once it is back. The commanded speed is the paint speed, or the modulated one
+(ocmg.modulate), lowered on straight stretches where the joints hold the TCP slower (retime commands what they do
+there, down to [paint] min_speed_mm_s, so the gun stays on). Where a piece's run-in or run-out is too short for
+the TCP to reach paint speed (the part or the robot's limits cut it), the cell's paint.without_run_in may keep the
+gun on there.
 Every switch is a sample of its own (found to 0.1 ms), so the simulation and the exported programs switch exactly
 there.
 """
@@ -123,15 +126,21 @@ def straight_gaps_mm(xyz: np.ndarray, spray: np.ndarray) -> list[float]:
     """TCP travel (mm) of each gap between two sprayed stretches of one move where the path runs on straight (turns
     less than CORNER_DEG across it): the gun went off for the robot, not for a corner. xyz: (k, 3) mm samples;
     spray: (k,) bool."""
-    on = np.flatnonzero(spray)
-    gaps = np.flatnonzero(np.diff(on) > 1)
+    return [float(np.linalg.norm(np.diff(xyz[a - 1:b + 1], axis=0), axis=1).sum())
+            for a, b in straight_runs(xyz, ~np.asarray(spray, bool))]
+
+
+def straight_runs(xyz: np.ndarray, inside: np.ndarray) -> list[tuple[int, int]]:
+    """The runs [a, b) of samples with inside (k,) bool, neither at an end of the samples xyz (k, 3), across which
+    the path turns less than CORNER_DEG (the step into the run against the step out of it)."""
+    inside = np.asarray(inside, bool)
+    edges = np.flatnonzero(np.diff(np.r_[False, inside, False].astype(int)))
     out = []
-    for g in gaps:
-        a, b = on[g], on[g + 1]                 # the last sprayed sample before the gap, the first after it
-        if a < 1 or b + 1 >= len(xyz):
+    for a, b in zip(edges[::2], edges[1::2]):
+        if a < 2 or b + 1 >= len(xyz):
             continue
-        before, after = xyz[a] - xyz[a - 1], xyz[b + 1] - xyz[b]
+        before, after = xyz[a - 1] - xyz[a - 2], xyz[b + 1] - xyz[b]
         norms = np.linalg.norm(before) * np.linalg.norm(after)
         if norms > 0 and np.dot(before, after) / norms >= np.cos(np.radians(CORNER_DEG)):
-            out.append(float(np.linalg.norm(np.diff(xyz[a:b + 1], axis=0), axis=1).sum()))
+            out.append((int(a), int(b)))
     return out
