@@ -60,7 +60,7 @@ def paint_speeds(surface: PaintSurface, rch: Reach, trajectory: Trajectory, cell
     steps = (sp.diags(weights) @ _step_film(surface, pos, app, dwell, travel, trajectory.presentation[interval],
                                             sim)[ext]).tocsr()                      # (F_ext, S), rows weighted
     hat = knots.hat(piece, u)                                                       # (S, K)
-    now_step = trajectory.commanded_mm_s(m.paint_speed_mm_s)[interval]                                    # (S,) speed of each step now
+    now_step = trajectory.commanded_mm_s(m.paint_speed_mm_s)[interval]             # (S,) speed of each step now
     spent = hat.T @ dwell
     now = np.where(spent > 0, (hat.T @ (now_step * dwell)) / np.maximum(spent, 1e-12), m.paint_speed_mm_s)
     lo, hi = min(paint.min_speed_mm_s, m.paint_speed_mm_s), max(paint.max_speed_mm_s, m.paint_speed_mm_s)

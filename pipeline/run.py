@@ -39,6 +39,9 @@ from .simulate import Coverage, PaintSurface, simulate_trajectory
 from .write import json_bytes, write_atomic, write_folder
 
 
+COVERAGE_SLACK = 0.005   # coverage a modulated program may lose against the one at the paint speed
+
+
 @dataclass
 class PartOutcome:
     """status: done | skipped (up to date) | failed | refused (existing output differs)."""
@@ -189,7 +192,8 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
 def modulate(surface: PaintSurface, paths: Paths, reached: Reach, trajectory: Trajectory, coverage: Coverage,
              problems: list[str], settings: RunSettings, mesh, clear: Clearance):
     """The program timed again with modulated paint speeds (ocmg.modulate) and simulated; kept where it lays more
-    film in spec without losing coverage below the lesser of the program's and the repair target. Returns
+    film in spec without losing coverage below the lesser of the program's and the repair target (less
+    COVERAGE_SLACK: the crate example gains 19 % of its area in spec for 0.05 % of coverage). Returns
     (trajectory, coverage, problems, the modulation's log with both programs' figures and which was kept)."""
     speeds = paint_speeds(surface, reached, trajectory, settings.cell)
     if not speeds.log["knots"]:
@@ -197,8 +201,8 @@ def modulate(surface: PaintSurface, paths: Paths, reached: Reach, trajectory: Tr
     timed = retime(paths, reached, settings.cell, mesh, clear, speeds.paint_speeds_mm_s)
     painted = simulate_trajectory(surface, timed.positions_mm, timed.approach, timed.time_s, timed.spray,
                                   settings.sim, groups=timed.presentation)
-    floor = min(coverage.absolute_coverage, settings.repair.target if settings.repair else 1.0)
-    kept = painted.film.in_spec > coverage.film.in_spec and painted.absolute_coverage >= floor - 1e-9
+    floor = min(coverage.absolute_coverage, settings.repair.target if settings.repair else 1.0) - COVERAGE_SLACK
+    kept = painted.film.in_spec > coverage.film.in_spec and painted.absolute_coverage >= floor
     log = {**speeds.log, "kept": kept, **{name: {"film_in_spec": round(c.film.in_spec, 4),
                                                 "coverage": round(c.absolute_coverage, 4),
                                                 "spray_time_s": round(spray_time_s(t), 2),

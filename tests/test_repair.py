@@ -69,7 +69,8 @@ def test_what_no_direction_reaches_is_reported_with_its_area():
     part = solid([box([-200, -150, 0], [200, 150, 200])], [box([-150, -5, 80], [150, 5, 201])])
     surface = PaintSurface(part, SIM)
     paths, _ = plan_raster(surface, SIM.gun, True, SIM.pose_spacing_mm)
-    fixed, log = repair_poses(surface, paths, SIM, RepairConfig(target=0.999))
+    # every patch offered (the slot's walls are smaller than the patches repair leaves to the fan by default)
+    fixed, log = repair_poses(surface, paths, SIM, RepairConfig(target=0.999, min_patch_share=0.0))
     left = log["patches_left"]
     assert log["coverage_after"] < 0.999 and left["count"] >= 1 and left["area_mm2"] > 1000
     deep = [p for p in left["largest"] if p["centre_mm"][2] < 170 and abs(p["centre_mm"][1]) < 6]
@@ -172,7 +173,7 @@ def test_a_part_placed_anew_that_paints_less_is_repaired_again_where_it_stood(mo
         def reach_program(self, added):
             return SimpleNamespace(part_to_base=np.eye(4)[None] + (self.placed_anew * 1000.0))
 
-    def rounds(surface, coverage, sim, config, raster, screen, tried, overtravel_mm):
+    def rounds(surface, coverage, sim, config, raster, screen, tried, overtravel_mm, budget):
         return [Paths.from_list([each[int(longest[-1])]])], full, [{"patches": 1}], tried
 
     programs = []
@@ -191,3 +192,23 @@ def test_a_part_placed_anew_that_paints_less_is_repaired_again_where_it_stood(mo
     assert [c.placed_anew for c in cells] == [True, False]          # the second pass with the part where it stood
     assert got.coverage is full and got.log["discarded_coverage"] == round(worse.absolute_coverage, 4)
     assert len(programs) == 2 and got.reached is programs[1]
+
+
+def test_repair_keeps_within_its_path_budget_and_leaves_patches_smaller_than_the_minimum_to_the_fan():
+    from ocmg.repair import repair_rounds
+    from ocmg.repair.rounds import repair_log
+
+    surface = PaintSurface(a_box(), SIM)
+    paths, _ = plan_raster(surface, SIM.gun, True, SIM.pose_spacing_mm)
+    before = simulate_paths(surface, Paths.from_list(list(paths)[::3]), SIM)   # two paths in three left out
+    free, free_after, _, _ = repair_rounds(surface, before, SIM, RepairConfig(target=0.999))
+    assert sum(p.n_paths for p in free) > 1
+    one, one_after, _, tried = repair_rounds(surface, before, SIM, RepairConfig(target=0.999), budget=1)
+    assert sum(p.n_paths for p in one) == 1 and one_after.absolute_coverage < free_after.absolute_coverage
+    log = repair_log(surface, before, one_after, one, [], tried.exhausted, RepairConfig(), SIM.gun, budget=1)
+    assert log["path_budget"] == 1 and "the path budget is spent" in {r["reason"] for r in log["patches_left"]["largest"]}
+    huge = RepairConfig(target=0.999, min_patch_share=1000.0)   # every patch is smaller than 1000 footprints
+    none, none_after, rounds, tried = repair_rounds(surface, before, SIM, huge)
+    assert not none and none_after.absolute_coverage == before.absolute_coverage
+    log = repair_log(surface, before, none_after, none, rounds, tried.exhausted, huge, SIM.gun)
+    assert all(r["reason"].startswith("smaller than") for r in log["patches_left"]["largest"])

@@ -13,9 +13,10 @@ ACCEL_TOLERANCE = 1.05     # verify(): allowed joint acceleration overshoot (fin
 
 def verify(traj: Trajectory, cell: CellConfig) -> list[str]:
     """Check a trajectory against the cell: painting TCP speed within 1% of the commanded speed (reported speed and
-    finite differences), and that within the cell's paint speed (or its [paint] max_speed_mm_s when modulated), joints (and the track) within limits, joint and track velocities (1%) and accelerations (5%,
-    finite differences),
-    time steps, and spray only on painting samples. Returns one line per problem; empty when all hold."""
+    finite differences), and that within the cell's paint speed (or its [paint] max_speed_mm_s when modulated);
+    joints (and the track) within limits, joint and track velocities (1%) and accelerations (5%, finite
+    differences), time steps, and spray only on painting samples. Returns one line per problem; empty when all
+    hold."""
     out = []
     t, q = traj.time_s, traj.joints_deg
     dt = np.diff(t)
@@ -26,7 +27,7 @@ def verify(traj: Trajectory, cell: CellConfig) -> list[str]:
     if (traj.spray & (traj.path_id < 0)).any():
         out.append("the gun is on outside a painting path")
     paint = traj.spray
-    cap = traj.commanded_mm_s(cell.motion.paint_speed_mm_s)     # the commanded paint speed per sample (modulated or the cell's)
+    cap = traj.commanded_mm_s(cell.motion.paint_speed_mm_s)     # per sample: modulated, held, or the cell's
     over = traj.speed_mm_s[paint] / cap[paint] if paint.any() else np.zeros(0)
     if len(over) and over.max() > SPEED_TOLERANCE:
         k = np.flatnonzero(paint)[int(np.argmax(over))]

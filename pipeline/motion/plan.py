@@ -47,7 +47,7 @@ class _Move:
     track_mm: np.ndarray
     path_id: int
     presentation: int
-    speed_mm_s: float | np.ndarray   # one TCP speed, or one per sample (m,) for a painting move whose speed is modulated
+    speed_mm_s: float | np.ndarray   # one TCP speed, or one per sample (m,): a painting move's modulated speeds
     wait_s: float = 0.0
     paint: tuple[int, int] | None = None
 

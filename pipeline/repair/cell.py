@@ -115,6 +115,7 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
     part where it stood. Without repair paths the plan comes back as it was. clear: the first program's
     Clearance (retime), whose routes and timed moves serve the repaired programs at its placement."""
     sim = cell.sim_config()
+    budget = config.budget(paths.n_paths)
     robot = ThroughCell(mesh, cell, bounds, rdp, paths, reached)
     before, tried, all_added, all_rounds, discarded = coverage, Tries.none(surface.n_faces), [], [], None
     seconds = {"rounds": 0.0, "final_program": 0.0}
@@ -124,7 +125,8 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
         tried_before = replace(tried, tries=tried.tries.copy(), resorted=tried.resorted.copy(),
                                exhausted=tried.exhausted.copy())
         added, estimate, rounds, tried = repair_rounds(surface, coverage, sim, config, raster, robot.screen, tried,
-                                                       cell.motion.braking_mm)
+                                                       cell.motion.braking_mm,
+                                                       budget - sum(a.n_paths for a in all_added))
         added = [simplify(a, rdp) for a in added]
         all_rounds += [dict(r, round=len(all_rounds) + i + 1, **({"pass": n + 1} if n else {}))
                        for i, r in enumerate(rounds)]
@@ -153,7 +155,7 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
         if coverage.absolute_coverage >= config.target:
             break
         robot = ThroughCell(mesh, cell, bounds, rdp, paths, reached, may_place=False)  # on from the real paint
-    log = repair_log(surface, before, coverage, all_added, all_rounds, tried.exhausted, config)
+    log = repair_log(surface, before, coverage, all_added, all_rounds, tried.exhausted, config, sim.gun, budget)
     if discarded is not None:
         log["discarded_coverage"] = discarded  # a repaired program's, lower than the one before it: that one kept
     if all_rounds:

@@ -16,19 +16,31 @@ class RepairConfig:
     tried for a patch when the nozzle sees at least this fraction of the patch's area from it. passes: through the
     cell, at most this many times the rounds run and the program is reached, timed and simulated; a pass after the
     first starts from the paint the timed program lays, where that falls short of the target (the rounds paint
-    untimed poses of what a coarse reach finds: an estimate)."""
+    untimed poses of what a coarse reach finds: an estimate). min_patch_share: a patch smaller than this share of the
+    gun's footprint is left to the neighbouring passes' fan, and a candidate is kept only where each of its paths
+    covers that much more area (a short path costs an air move and overlap for a few square centimetres).
+    path_budget: at most path_budget x the plan's paths (and at least 10) are added over all passes, for the
+    largest patches first: a compact program rather than hundreds of short paths."""
 
     target: float = 0.97
     rounds: int = 5
     max_paths: int = 40
     min_visible: float = 0.5
     passes: int = 2
+    min_patch_share: float = 0.1
+    path_budget: float = 6.0
+
+    def budget(self, plan_paths: int) -> int:
+        """The repair paths allowed on top of a plan of plan_paths paths."""
+        return max(10, int(round(self.path_budget * plan_paths)))
 
     def __post_init__(self):
         if not 0 < self.target <= 1:
             raise ValueError(f"RepairConfig.target must be in (0, 1], got {self.target}")
         if self.rounds < 1 or self.max_paths < 1 or self.passes < 1:
             raise ValueError("RepairConfig.rounds, max_paths and passes must be >= 1")
+        if self.min_patch_share < 0 or self.path_budget < 0:
+            raise ValueError("RepairConfig.min_patch_share and path_budget must be >= 0")
 
     def to_dict(self) -> dict:
         return asdict(self)

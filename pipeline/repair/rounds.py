@@ -2,6 +2,7 @@
 screen such as the robot reaches), kept where they raise the coverage; and the log of what is left."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,15 +31,17 @@ class Tries:
 
 def repair_rounds(surface: PaintSurface, coverage: Coverage, sim: SimConfig, config: RepairConfig = RepairConfig(),
                   raster: RasterConfig = RasterConfig(), screen: Screen | None = None, tried: Tries | None = None,
-                  overtravel_mm: float = 0.0):
+                  overtravel_mm: float = 0.0, budget: int | None = None):
     """The repair loop, painting candidates as untimed poses with sim's gun: all of them (no robot), or what
     `screen` (the robot) reaches of them.
 
     Each round a patch has a few candidate rasters (one per tilt, round_directions); with a screen the one painting
     most of the patch is kept (without, the least tilted), largest patch first, and only when it raises the coverage
     (a candidate the robot reaches too little of adds paths for nothing). overtravel_mm: see face_set_paths. tried: what
-    earlier rounds tried (updated in place). Returns (added: [Paths kept per round], coverage after the rounds,
-    rounds log, Tries)."""
+    earlier rounds tried (updated in place). budget: at most this many paths kept in all (None: no limit); patches
+    below config.min_patch_share of the footprint are not offered, and a candidate is kept only where each of its
+    paths adds that much covered area. Returns (added: [Paths kept per round], coverage after the rounds, rounds
+    log, Tries)."""
     fz, gun = floor_z(surface, sim.floor), sim.gun
     tried = tried if tried is not None else Tries.none(surface.n_faces)
     tries, resorted, exhausted = tried.tries, tried.resorted, tried.exhausted
@@ -46,17 +49,23 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, sim: SimConfig, con
     current = coverage
     added: list[Paths] = []
     rounds = []
+    smallest = _smallest_mm2(config, gun)
+    exterior_mm2 = float(surface.areas_mm2[surface.exterior].sum())
+    left = budget if budget is not None else 10 ** 9
     for r in range(config.rounds):
-        if current.absolute_coverage >= config.target:
+        if current.absolute_coverage >= config.target or left <= 0:
             break
         offers, n_paths = [], 0  # per patch: its candidate path lists
         for faces in uncovered_patches(surface, current):
-            if n_paths >= config.max_paths:
+            if n_paths >= min(config.max_paths, left):
                 break
             if exhausted[faces].all():
                 continue
             k = int(tries[faces].max())
             directions = round_directions(patch_directions(surface, faces, gun, fz, raster, config.min_visible), k)
+            if surface.areas_mm2[faces].sum() < smallest:   # left to the neighbouring passes' fan, if any sees it
+                exhausted[faces] |= not directions and k == 0
+                continue
             if directions:
                 candidates = [patch_paths(surface, faces, d, gun, sim.pose_spacing_mm, fz, raster, overtravel_mm)
                               for d in directions]
@@ -67,7 +76,7 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, sim: SimConfig, con
                 exhausted[faces] = True
                 continue
             tries[faces] = k + 1
-            candidates = [c[:config.max_paths - n_paths] for c in candidates if c]
+            candidates = [c[:min(config.max_paths, left) - n_paths] for c in candidates if c]
             if candidates:
                 offers.append((faces, candidates))
                 n_paths += max(len(c) for c in candidates)
@@ -78,7 +87,10 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, sim: SimConfig, con
         for (faces, candidates), mine in zip(offers, reached):
             chosen, film = choose_candidate(surface, faces, candidates, mine, thickness, current.target_um, sim)
             trial = coverage_figures(surface, thickness + laid + film, sim) if chosen else after
-            if trial.absolute_coverage > after.absolute_coverage:  # kept only where it raises the coverage
+            gain_mm2 = (trial.absolute_coverage - after.absolute_coverage) * exterior_mm2
+            if len(runs) + len(chosen) > left:   # the budget is spent: no patch's runs are cut short
+                dropped += 1
+            elif gain_mm2 > 0 and gain_mm2 >= smallest * len(chosen):   # each path paints a patch's worth
                 runs, laid, after = runs + chosen, laid + film, trial
             else:
                 dropped += 1
@@ -89,6 +101,7 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, sim: SimConfig, con
         if kept.n_paths:
             thickness, current = thickness + laid, after
             added.append(kept)
+            left -= kept.n_paths
     return added, current, rounds, tried
 
 
@@ -99,24 +112,38 @@ def repair_poses(surface: PaintSurface, paths: Paths, sim: SimConfig, config: Re
     before = simulate_paths(surface, paths, sim)
     added, after, rounds, tried = repair_rounds(surface, before, sim, config, raster)
     # untimed poses add up exactly: the rounds' coverage is the combined plan's
-    return concat_paths(paths, *added), repair_log(surface, before, after, added, rounds, tried.exhausted, config)
+    return concat_paths(paths, *added), repair_log(surface, before, after, added, rounds, tried.exhausted, config,
+                                                   sim.gun)
 
 
 def repair_log(surface, before: Coverage, after: Coverage, added: list[Paths], rounds: list, exhausted: np.ndarray,
-         config: RepairConfig) -> dict:
+               config: RepairConfig, gun, budget: int | None = None) -> dict:
+    """The repair's account: coverage before and after, paths added (and the budget), rounds, patches left."""
+    n_added = int(sum(p.n_paths for p in added))
     return {"target": config.target, "coverage_before": round(before.absolute_coverage, 4),
-            "coverage_after": round(after.absolute_coverage, 4), "paths_added": int(sum(p.n_paths for p in added)),
-            "rounds": rounds, "patches_left": _left(surface, after, exhausted, config)}
+            "coverage_after": round(after.absolute_coverage, 4), "paths_added": n_added, "path_budget": budget,
+            "rounds": rounds,
+            "patches_left": _left(surface, after, exhausted, config, _smallest_mm2(config, gun),
+                                  budget is not None and n_added >= budget)}
 
 
-def _left(surface: PaintSurface, coverage: Coverage, exhausted: np.ndarray, config: RepairConfig,
-          listed: int = 20) -> dict:
+def _smallest_mm2(config: RepairConfig, gun) -> float:
+    """The smallest patch repair offers paths (mm^2): config.min_patch_share of the gun's footprint."""
+    return config.min_patch_share * math.pi * gun.radii_mm[0] * gun.radii_mm[1]
+
+
+def _left(surface: PaintSurface, coverage: Coverage, exhausted: np.ndarray, config: RepairConfig, smallest_mm2: float,
+          spent: bool, listed: int = 20) -> dict:
     """The uncovered patches after repair: their count and total area, and the largest with area, centre and why."""
     patches = uncovered_patches(surface, coverage)
     rows = []
     for faces in patches[:listed]:
-        why = "no direction reaches it (not visible at the stand-off, or the robot cannot reach it)" \
-            if exhausted[faces].any() else f"still uncovered after {config.rounds} round(s)"
+        area = surface.areas_mm2[faces].sum()
+        why = ("no direction reaches it (not visible at the stand-off, or the robot cannot reach it)"
+               if exhausted[faces].any() else
+               f"smaller than {smallest_mm2:.0f} mm^2 (min_patch_share of the footprint): left to the neighbouring "
+               "passes" if area < smallest_mm2 else
+               "the path budget is spent" if spent else f"still uncovered after {config.rounds} round(s)")
         rows.append({"area_mm2": round(float(surface.areas_mm2[faces].sum()), 1),
                      "centre_mm": [round(float(x), 1) for x in surface.centroids_mm[faces].mean(axis=0)],
                      "reason": why})
