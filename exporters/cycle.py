@@ -3,12 +3,13 @@ speed, stop point, blend radius, gun switching, presentation and configuration d
 controller format needs (arm configuration from the IK branch, identifier sanitising, splitting between strokes).
 
 Targets are trajectory samples, thinned (thin.py): every sample where the gun switches, the robot stops, the
-presentation, the move kind or the programmed paint speed changes, and as few others as keep the dropped samples within the stated tolerances
-of the exported motion (painting and approach lines: 0.5 mm, 0.5 deg; air moves: 1 deg per joint), with no move
-shorter than thin.MIN_SPACING_MM unless the path needs it. Repeats of one posture (the robot standing still while
-the part is re-presented) collapse into one target with a dwell. The move arriving at a target is
-  paint     (linear, the commanded paint speed there) between two painting samples, and on linear moves at a fixed orientation that
-            are no faster than the paint speed (run-in and run-out on the stroke's line),
+presentation, the move kind or the programmed paint speed changes, and as few others as keep the dropped samples
+within the stated tolerances of the exported motion (painting and approach lines: 0.5 mm, 0.5 deg; air moves: 1
+deg per joint), with no move shorter than thin.MIN_SPACING_MM unless the path needs it. Repeats of one posture (the
+robot standing still while the part is re-presented) collapse into one target with a dwell. The move arriving at a
+target is
+  paint     (linear, the commanded paint speed there) between two painting samples, and on linear moves at a
+            fixed orientation that are no faster than the paint speed (run-in and run-out on the stroke's line),
   approach  (linear, approach speed) other linear moves at a fixed orientation (approach and retract lines),
   air       (joint move, air speed) everywhere else (joint-space air moves, the way home).
 The gun switches on when the robot reaches the first sample of a stroke and off when it reaches its last, on the
@@ -100,7 +101,7 @@ def cycle_of(program) -> Cycle:
     keep, rot, move, stop, gun_on, gun_off, change, dwell = _candidates(t, cell, frames)
     extax, names = _extax(t, cell, keep)
     pres = t.presentation[keep]
-    level = np.round(t.commanded_mm_s(cell.motion.paint_speed_mm_s)[keep] / SPEED_STEP_MM_S)   # the programmed paint speeds
+    level = np.round(t.commanded_mm_s(cell.motion.paint_speed_mm_s)[keep] / SPEED_STEP_MM_S)  # programmed speeds
     fixed = gun_on | gun_off | stop | change | (dwell > 0)
     fixed[:-1] |= pres[:-1] != pres[1:]
     fixed[1:] |= pres[1:] != pres[:-1]
