@@ -194,8 +194,8 @@ def test_a_part_placed_anew_that_paints_less_is_repaired_again_where_it_stood(mo
     assert len(programs) == 2 and got.reached is programs[1]
 
 
-def test_repair_keeps_within_its_path_budget_and_leaves_patches_smaller_than_the_minimum_to_the_fan():
-    from ocmg.repair import repair_rounds
+def test_repair_keeps_within_its_path_budget_and_leaves_patches_smaller_than_the_minimum_to_the_fan(monkeypatch):
+    from ocmg.repair import repair_rounds, rounds as rounds_module
     from ocmg.repair.rounds import repair_log
 
     surface = PaintSurface(a_box(), SIM)
@@ -207,8 +207,21 @@ def test_repair_keeps_within_its_path_budget_and_leaves_patches_smaller_than_the
     assert sum(p.n_paths for p in one) == 1 and one_after.absolute_coverage < free_after.absolute_coverage
     log = repair_log(surface, before, one_after, one, [], tried.exhausted, RepairConfig(), SIM.gun, budget=1)
     assert log["path_budget"] == 1 and "the path budget is spent" in {r["reason"] for r in log["patches_left"]["largest"]}
+    monkeypatch.setattr(rounds_module, "PART_SHARE", 1.0)       # the part's own area does not cap the minimum
     huge = RepairConfig(target=0.999, min_patch_share=1000.0)   # every patch is smaller than 1000 footprints
     none, none_after, rounds, tried = repair_rounds(surface, before, SIM, huge)
     assert not none and none_after.absolute_coverage == before.absolute_coverage
     log = repair_log(surface, before, none_after, none, rounds, tried.exhausted, huge, SIM.gun)
     assert all(r["reason"].startswith("smaller than") for r in log["patches_left"]["largest"])
+
+
+def test_on_a_part_small_against_the_footprint_repair_still_offers_its_patches():
+    """A 60 mm cube has 0.02 m^2 to paint: a tenth of the footprint (1767 mm^2) would be a tenth of a face, so the
+    smallest patch repaired is 0.1 % of the part's paintable area instead."""
+    from ocmg.repair.rounds import PART_SHARE, _smallest_mm2
+
+    small = PaintSurface(solid([box([-30, -30, 0], [30, 30, 60])], []), SIM)
+    big = PaintSurface(solid([box([-1000, -1000, 0], [1000, 1000, 1000])], []), SIM)
+    area = small.areas_mm2[small.exterior].sum()
+    assert _smallest_mm2(RepairConfig(), SIM.gun, small) == pytest.approx(PART_SHARE * area)
+    assert _smallest_mm2(RepairConfig(), SIM.gun, big) == pytest.approx(0.1 * np.pi * 75.0 ** 2)

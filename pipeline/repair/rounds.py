@@ -15,6 +15,9 @@ from .candidates import (Screen, choose_candidate, concat_paths, patch_direction
 from .config import RepairConfig
 
 
+PART_SHARE = 0.001   # on a small part, patches down to this share of its paintable area are repaired
+
+
 @dataclass
 class Tries:
     """Per face (F,), what repair has tried for the patch holding it: rounds of directions (tries), its per-face
@@ -49,7 +52,7 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, sim: SimConfig, con
     current = coverage
     added: list[Paths] = []
     rounds = []
-    smallest = _smallest_mm2(config, gun)
+    smallest = _smallest_mm2(config, gun, surface)
     exterior_mm2 = float(surface.areas_mm2[surface.exterior].sum())
     left = budget if budget is not None else 10 ** 9
     for r in range(config.rounds):
@@ -123,13 +126,15 @@ def repair_log(surface, before: Coverage, after: Coverage, added: list[Paths], r
     return {"target": config.target, "coverage_before": round(before.absolute_coverage, 4),
             "coverage_after": round(after.absolute_coverage, 4), "paths_added": n_added, "path_budget": budget,
             "rounds": rounds,
-            "patches_left": _left(surface, after, exhausted, config, _smallest_mm2(config, gun),
+            "patches_left": _left(surface, after, exhausted, config, _smallest_mm2(config, gun, surface),
                                   budget is not None and n_added >= budget)}
 
 
-def _smallest_mm2(config: RepairConfig, gun) -> float:
-    """The smallest patch repair offers paths (mm^2): config.min_patch_share of the gun's footprint."""
-    return config.min_patch_share * math.pi * gun.radii_mm[0] * gun.radii_mm[1]
+def _smallest_mm2(config: RepairConfig, gun, surface: PaintSurface) -> float:
+    """The smallest patch repair offers paths (mm^2): config.min_patch_share of the gun's footprint, or on a part
+    whose paintable area is small against the footprint, PART_SHARE of that area."""
+    part = PART_SHARE * float(surface.areas_mm2[surface.exterior].sum())
+    return min(config.min_patch_share * math.pi * gun.radii_mm[0] * gun.radii_mm[1], part)
 
 
 def _left(surface: PaintSurface, coverage: Coverage, exhausted: np.ndarray, config: RepairConfig, smallest_mm2: float,
@@ -141,8 +146,8 @@ def _left(surface: PaintSurface, coverage: Coverage, exhausted: np.ndarray, conf
         area = surface.areas_mm2[faces].sum()
         why = ("no direction reaches it (not visible at the stand-off, or the robot cannot reach it)"
                if exhausted[faces].any() else
-               f"smaller than {smallest_mm2:.0f} mm^2 (min_patch_share of the footprint): left to the neighbouring "
-               "passes" if area < smallest_mm2 else
+               f"smaller than {smallest_mm2:.0f} mm^2 (min_patch_share of the footprint, or 0.1 % of the part): left to "
+               "the neighbouring passes" if area < smallest_mm2 else
                "the path budget is spent" if spent else f"still uncovered after {config.rounds} round(s)")
         rows.append({"area_mm2": round(float(surface.areas_mm2[faces].sum()), 1),
                      "centre_mm": [round(float(x), 1) for x in surface.centroids_mm[faces].mean(axis=0)],
