@@ -126,6 +126,7 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
                                exhausted=tried.exhausted.copy())
         added, estimate, rounds, tried = repair_rounds(surface, coverage, sim, config, raster, robot.screen, tried,
                                                        cell.motion.braking_mm,
+                                                       None if budget is None else
                                                        budget - sum(a.n_paths for a in all_added))
         added = [simplify(a, rdp) for a in added]
         all_rounds += [dict(r, round=len(all_rounds) + i + 1, **({"pass": n + 1} if n else {}))

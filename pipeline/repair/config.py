@@ -19,8 +19,9 @@ class RepairConfig:
     untimed poses of what a coarse reach finds: an estimate). min_patch_share: a patch smaller than this share of the
     gun's footprint (or than 0.1 % of a small part's paintable area) is left to the neighbouring passes' fan, and a
     candidate is kept only where each of its paths covers that much more area (a short path costs an air move and overlap for a few square centimetres).
-    path_budget: at most path_budget x the plan's paths (and at least 10) are added over all passes, for the
-    largest patches first: a compact program rather than hundreds of short paths."""
+    path_budget: None, or at most path_budget x the plan's paths (and at least 10) are added over all passes, for
+    the largest patches first. Off by default: at 6 x it cost the crate with its 11 taught paths 4 % of coverage
+    (96.9 -> 92.6 %), while the two rules above already keep repair compact."""
 
     target: float = 0.97
     rounds: int = 5
@@ -28,18 +29,18 @@ class RepairConfig:
     min_visible: float = 0.5
     passes: int = 2
     min_patch_share: float = 0.1
-    path_budget: float = 6.0
+    path_budget: float | None = None
 
-    def budget(self, plan_paths: int) -> int:
-        """The repair paths allowed on top of a plan of plan_paths paths."""
-        return max(10, int(round(self.path_budget * plan_paths)))
+    def budget(self, plan_paths: int) -> int | None:
+        """The repair paths allowed on top of a plan of plan_paths paths (None: no limit)."""
+        return None if self.path_budget is None else max(10, int(round(self.path_budget * plan_paths)))
 
     def __post_init__(self):
         if not 0 < self.target <= 1:
             raise ValueError(f"RepairConfig.target must be in (0, 1], got {self.target}")
         if self.rounds < 1 or self.max_paths < 1 or self.passes < 1:
             raise ValueError("RepairConfig.rounds, max_paths and passes must be >= 1")
-        if self.min_patch_share < 0 or self.path_budget < 0:
+        if self.min_patch_share < 0 or (self.path_budget is not None and self.path_budget < 0):
             raise ValueError("RepairConfig.min_patch_share and path_budget must be >= 0")
 
     def to_dict(self) -> dict:
