@@ -24,7 +24,7 @@ def waypoints_csv(program, options=None) -> dict[str, bytes]:
         t.path_id, point_indices(t.path_id), t.time_s, t.positions_mm, t.approach, t.speed_mm_s,
         t.spray.astype(int), t.presentation, t.track_mm, t.joints_deg,
     ])
-    fmt = ",".join(["%d", "%d", "%.4f", "%.3f", "%.3f", "%.3f", "%.6f", "%.6f", "%.6f", "%.2f", "%d", "%d", "%.3f"]
+    fmt = ",".join(["%d", "%d", "%.6f", "%.3f", "%.3f", "%.3f", "%.6f", "%.6f", "%.6f", "%.2f", "%d", "%d", "%.3f"]
                    + ["%.4f"] * 6)
     return {"waypoints.csv": ("\n".join([COLUMNS, *rows_text(fmt, table)]) + "\n").encode()}
 

@@ -14,7 +14,7 @@ from ocmg.settings import run_settings
 from ocmg.simulate import GunConfig
 from helpers import ocmg
 
-CELL_FILE = "[tool.gun]\nstandoff_mm = 200.0\n[motion]\npaint_speed_mm_s = 300.0\n"
+CELL_FILE = "[tool.gun]\nstandoff_mm = 200.0\n[motion]\npaint_speed_mm_s = 300.0\n[paint]\nmodulate = false\n"
 COAT_TARGET_UM = 0.3 * GunConfig(standoff_mm=200.0).coat_um(300.0)  # the default target at this cell's speed
 
 

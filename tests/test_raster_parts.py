@@ -75,7 +75,9 @@ def test_raster_run_writes_programs_with_the_repair_in_the_summary(raster_run):
         summary = json.loads((out / name / "summary.json").read_text())
         assert summary["plan"]["planner"] == "raster" and summary["n_paths"] >= 3
         log = summary["repair"]
-        assert log["target"] == 0.97 and log["coverage_after"] == summary["coverage"]
+        modulated = summary["modulation"]        # the program kept: modulated, or the repaired one at one speed
+        final = modulated["modulated"]["coverage"] if modulated.get("kept") else log["coverage_after"]
+        assert log["target"] == 0.97 and final == pytest.approx(summary["coverage"], abs=1e-4)
         assert summary["n_paths"] >= log["paths_added"] >= 0
         rows = (out / name / "paths.txt").read_text().split()
         strokes = {r.split(";")[-1] for r in rows if ";" in r}

@@ -59,7 +59,7 @@ def test_run_writes_every_output_and_reports_the_bad_part(first_run):
     table = np.array(rows[1:], float)
     time_s, speed, spray = table[:, 2], table[:, 9], table[:, 10].astype(bool)
     assert np.all(np.diff(time_s) > 0)
-    assert speed[spray].max() <= 250.0 * 1.01
+    assert speed[spray].max() <= 400.0 * 1.01    # the built-in cell's fastest modulated paint speed
     assert np.allclose(np.linalg.norm(table[:, 6:9], axis=1), 1.0, atol=1e-5)
     # Painting samples lie on the planned paths' surface region: inside the part's bounding box grown by margins.
     painted = read_trajectory(part / "paths.txt")
