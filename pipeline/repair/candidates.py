@@ -10,16 +10,19 @@ import numpy as np
 from ..paths import Paths
 from ..raster import RasterConfig, face_set_paths
 from ..simulate.gun import even_pitch_mm
-from ..raster.regions import corner_components, find_regions, nozzle_clear, perpendicular_basis, sprayable_sides
+from ..raster.regions import BINS, corner_components, find_regions, nozzle_clear, perpendicular_basis, sprayable_sides
 from ..simulate import Coverage, GunConfig, PaintSurface, SimConfig, paths_thickness
 
 REPAIR_TILTS_DEG = (0.0, 25.0, 45.0, 65.0, 80.0)  # per-face directions of the last resort reach grazing faces too
 
 
 def uncovered_patches(surface: PaintSurface, coverage: Coverage) -> list[np.ndarray]:
-    """Connected patches of the uncovered exterior faces: arrays of face indices into surface, largest first."""
+    """Connected patches of the uncovered exterior faces that look the same way (their normals in one of the 26
+    direction bins): arrays of face indices into surface, largest first. A compartment left bare is five patches
+    (floor, ceiling, sides, back), each with directions of its own, not one that no direction sees."""
     faces = np.asarray(coverage.uncovered_faces, int)
-    return [faces[g] for g in corner_components(surface, faces, np.zeros(len(faces), int))]
+    bins = np.argmax(surface.normals[faces] @ BINS.T, axis=1)
+    return [faces[g] for g in corner_components(surface, faces, bins)]
 
 
 def patch_directions(surface: PaintSurface, faces: np.ndarray, gun: GunConfig, floor_z_mm: float | None,
