@@ -36,6 +36,8 @@ _AT_REST_MM_S = 1e-3
 CONFIG_ROUND_DIGITS = 2         # configuration joints to 0.01 deg
 SPEED_STEP_MM_S = 5.0           # modulated paint speeds are programmed to this step (2 % of 250 mm/s)
 SPEED_SPACING_MM = 10.0         # ... and change no closer than this along the path (the sampling grid's step)
+# The controller's external axis each cell axis is: 0 = the first (RAPID eax_a, KRL and Fanuc E1), 1 the second...
+EXTERNAL_AXIS = {"turntable_deg": 0, "track_mm": 1, "tilt_deg": 2}
 
 
 @dataclass(frozen=True)
@@ -187,13 +189,26 @@ def _candidates(t, cell, frames: np.ndarray) -> tuple:
     return keep, rot, move, stop, gun_on, gun_off, change, dwell
 
 
+def presentation_text(cell, presentation: int, axis_names: tuple[str, ...]) -> str:
+    """A comment's words for a presentation, with the controller axes that turn and tilt the part (axis_names: the
+    brand's name of each external axis in EXTERNAL_AXIS order, ("eax_a", "eax_b", ...) or ("E1", "E2", ...))."""
+    pres = cell.presentation
+    axes = [n for n, used in (("turntable_deg", pres.kind == "turntable"), ("tilt_deg", pres.tilting)) if used]
+    tag = f" ({', '.join(axis_names[EXTERNAL_AXIS[n]] for n in axes)})" if axes else ""
+    return pres.label(presentation) + tag
+
+
 def _extax(t, cell, keep: np.ndarray) -> tuple[np.ndarray, tuple[str, ...]]:
-    """(m, k) external axis values at the samples keep, and their names (turntable_deg, track_mm)."""
+    """(m, k) external axis values at the samples keep, and their names (turntable_deg, track_mm, tilt_deg; see
+    EXTERNAL_AXIS)."""
     names, columns = [], []
     pres = cell.presentation
     if pres.kind == "turntable":
         names.append("turntable_deg")
         columns.append(pres.turntable_deg(t.presentation[keep]))
+    if pres.tilting:
+        names.append("tilt_deg")
+        columns.append(pres.tilt_deg(t.presentation[keep]))
     track = np.asarray(t.track_mm, float)
     if np.any(track != 0.0):
         names.append("track_mm")

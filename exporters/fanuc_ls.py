@@ -18,7 +18,7 @@ import numpy as np
 
 from ocmg.plugins import Exporter, Option, int_range, one_of, parse_bool
 
-from .cycle import (AIR, clean, comment_text, euler_deg, header_lines, identifier, number, rows_text,
+from .cycle import (AIR, EXTERNAL_AXIS, clean, comment_text, euler_deg, header_lines, identifier, number, rows_text,
                     split_lines, turns)
 
 RESERVED = frozenset("""CALL END IF JMP LBL PAUSE ABORT WAIT SELECT ELSE FOR ENDFOR DO DI RO RI AO AI GO GI UO UI SO SI
@@ -90,13 +90,12 @@ def fanuc_ls(program, options) -> dict[str, bytes]:
     out = options["output"] or cell.tool.spray_output
     config = _config(c.branch, c.config_joints_deg)
     wpr = euler_deg(c.rotations, "xyz")      # W about X, P about Y, R about Z
-    ext = {"turntable_deg": ("E1", "deg"), "track_mm": ("E2", "mm")}
 
     coords = rows_text("\tX = %.3f mm,\tY = %.3f mm,\tZ = %.3f mm,\n\tW = %.4f deg,\tP = %.4f deg,\tR = %.4f deg",
                        clean(c.positions_mm, 3), clean(wpr, 4))
     extra = [""] * len(c)
     for col, n in enumerate(c.extax_names):
-        axis = rows_text(f",\n\t{ext[n][0]} = %.3f {ext[n][1]}", clean(c.extax[:, col], 3))
+        axis = rows_text(f",\n\tE{EXTERNAL_AXIS[n] + 1} = %.3f {n.rsplit('_', 1)[1]}", clean(c.extax[:, col], 3))
         extra = [x + t for x, t in zip(extra, axis)]
 
     def position(k: int, i: int) -> str:

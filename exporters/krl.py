@@ -22,8 +22,8 @@ import numpy as np
 
 from ocmg.plugins import Exporter, Option, int_range, parse_bool
 
-from .cycle import (AIR, arm_branch, clean, comment_text, euler_deg, header_lines, identifier, number,
-                    rows_text, split_lines, stroke_start_index)
+from .cycle import (AIR, EXTERNAL_AXIS, arm_branch, clean, comment_text, euler_deg, header_lines, identifier,
+                    number, presentation_text, rows_text, split_lines, stroke_start_index)
 
 RESERVED = frozenset("""AND ANIN ANOUT B_AND B_NOT B_OR B_EXOR BOOL BRAKE C_DIS C_ORI C_PTP C_VEL CASE CAST_FROM
 CAST_TO CHAR CIRC CIRC_REL CONST CONTINUE DEF DEFAULT DEFDAT DEFFCT DELAY DECL DIGIN DISTANCE DO ELSE END ENDDAT
@@ -72,8 +72,7 @@ def _moves(program, options, out: int, targets: range) -> list[list[str]]:
     for i in targets:
         p, lines = int(c.presentation[i]), []
         if c.change[i] and options["comments"]:
-            lines.append(f";presentation {p}" + (f": turntable at {number(c.extax[i, 0], 1)} deg (E1)"
-                                                 if "turntable_deg" in c.extax_names else ""))
+            lines.append(f";presentation {p}: " + presentation_text(program.cell, p, ("E1", "E2", "E3")))
         if base != p:
             lines.append(f"$BASE=BPART{p}")
             base = p
@@ -108,7 +107,7 @@ def krl(program, options) -> dict[str, bytes]:
     abc = _abc(c.rotations)
     e = np.zeros((len(c), 6))
     for col, n in enumerate(c.extax_names):
-        e[:, {"turntable_deg": 0, "track_mm": 1}[n]] = c.extax[:, col]
+        e[:, EXTERNAL_AXIS[n]] = c.extax[:, col]
     if foreign:     # another arm's S and T would pick a wrong posture: leave them out
         points = rows_text("X %.3f,Y %.3f,Z %.3f,A %.4f,B %.4f,C %.4f,E1 %.3f,E2 %.3f,E3 %.3f,E4 %.3f,E5 %.3f,"
                            "E6 %.3f", clean(c.positions_mm, 3), clean(abc, 4), clean(e, 3))

@@ -20,7 +20,8 @@ from scipy.spatial.transform import Rotation
 
 from ocmg.plugins import Exporter, Option, int_range, parse_bool
 
-from .cycle import AIR, PAINT, clean, comment_text, header_lines, identifier, number, rows_text, split_lines
+from .cycle import (AIR, EXTERNAL_AXIS, PAINT, clean, comment_text, header_lines, identifier, number,
+                    presentation_text, rows_text, split_lines)
 
 # RAPID reserved words (RAPID Overview, "Reserved words"), compared case-insensitively.
 RESERVED = frozenset("""ALIAS AND BACKWARD CASE CONNECT CONST DEFAULT DIV DO ELSE ELSEIF ENDFOR ENDFUNC ENDIF ENDMODULE
@@ -79,7 +80,7 @@ def _pose(p, R) -> str:
 def _extax(values, names) -> str:
     eax = [UNUSED_AXIS] * 6
     for v, name in zip(values, names):
-        eax[0 if name == "turntable_deg" else 1] = number(v, 3)
+        eax[EXTERNAL_AXIS[name]] = number(v, 3)
     return "[" + ",".join(eax) + "]"
 
 
@@ -146,7 +147,8 @@ def modules(program, options, writer, move, setup, main_setup=()) -> dict[str, b
         target, wobj = f"p{i}", f"wPart{c.presentation[i]}"
         body = []
         if c.change[i] and options["comments"]:
-            body.append(f"    ! presentation {c.presentation[i]}: " + _presentation_text(cell, c, i))
+            body.append(f"    ! presentation {c.presentation[i]}: "
+                        + presentation_text(cell, int(c.presentation[i]), ("eax_a", "eax_b", "eax_c")))
         if options["comments"] and c.gun_on[i]:
             body.append(f"    ! path {program.trajectory.path_id[c.sample[i]]}")
         sp = paint_names[paint[i]] if c.move[i] == PAINT else ("vApproach", "vAir")[int(c.move[i]) - 1]
@@ -182,17 +184,6 @@ def modules(program, options, writer, move, setup, main_setup=()) -> dict[str, b
     lines += ["", "  PROC main()", *main_setup, *[f"    {r};" for r in routine_names], "  ENDPROC", "ENDMODULE"]
     files[f"{name}.mod"] = ("\n".join(lines) + "\n").encode()
     return files
-
-
-def _presentation_text(cell, c, i) -> str:
-    p = int(c.presentation[i])
-    pres = cell.presentation
-    if pres.kind == "turntable":
-        lift = f", lifted {number(pres.lift_mm(p), 0)} mm" if len(pres.lifts_mm) > 1 else ""
-        return f"turntable at {number(pres.turntable_deg(p), 1)} deg (eax_a){lift}"
-    if cell.presentation.kind == "stations":
-        return f"station {p + 1}"
-    return "fixed"
 
 
 exporter = Exporter("rapid", "ABB RAPID modules (.mod): tooldata, wobjdata per presentation, robtargets with "

@@ -393,7 +393,7 @@ def test_a_lifting_turntables_programs_name_each_presentations_angle():
     assert set(c.presentation) == {0, 2}
     np.testing.assert_array_equal(c.extax[:, list(c.extax_names).index("turntable_deg")], 0.0)
     text = b"".join(rapid.exporter.export(program, rapid.exporter.resolve_options({})).values()).decode()
-    assert "! presentation 2: turntable at 0.0 deg (eax_a), lifted 900 mm" in text
+    assert "! presentation 2: turntable at 0.0 deg, lifted 900 mm (eax_a)" in text
     assert "WaitTime 4.000;" in text     # the lift is no controller axis: the trajectory's wait for it stays
     for e in EXPORTERS[1:]:
         assert e.export(program, e.resolve_options({"foreign_robot": True}))

@@ -19,7 +19,7 @@ from scipy.spatial import cKDTree
 MAX_DISPLAY_FACES = 45_000
 MAX_DISPLAY_POINTS = 20_000
 HISTOGRAM_BINS = 40
-FORMAT = 1
+FORMAT = 2
 
 
 @dataclass(frozen=True)
@@ -34,8 +34,8 @@ class ReportData:
     path_presentation (P,), path_poses (P,), path_length_mm (P,): per planned (simplified) path (presentation -1:
         never painted).
     unreachable_positions_mm (U, 3), unreachable_path (U,), unreachable_index (U,), unreachable_reason (U,) str.
-    joint_limits_deg (6, 2), paint_speed_mm_s (), presentation_angles_deg (K,): from the cell (the turntable's angle
-        at each presentation).
+    joint_limits_deg (6, 2), paint_speed_mm_s (), presentation_labels (K,) str: from the cell (what each
+        presentation is: the turntable's angle, the tilt, the lift, the station).
     """
 
     mesh_vertices_mm: np.ndarray
@@ -62,7 +62,7 @@ class ReportData:
     unreachable_reason: np.ndarray
     joint_limits_deg: np.ndarray
     paint_speed_mm_s: np.ndarray
-    presentation_angles_deg: np.ndarray
+    presentation_labels: np.ndarray
 
     @property
     def simulated(self) -> bool:
@@ -111,7 +111,6 @@ def report_data(part, paths, reached, trajectory, coverage, cell) -> ReportData:
     starts = np.r_[0, np.cumsum(np.bincount(paths.path_ids, minlength=paths.n_paths))]
     un = sorted(reached.unreachable)
     pres = cell.presentation
-    angles = pres.turntable_deg(np.arange(pres.count)) if pres.kind == "turntable" else ()
     return ReportData(
         mesh_vertices_mm=np.asarray(vertices, f4), mesh_faces=np.asarray(faces, np.int32),
         thickness_um=np.asarray(thickness, f4), exterior=np.asarray(exterior, bool),
@@ -129,7 +128,7 @@ def report_data(part, paths, reached, trajectory, coverage, cell) -> ReportData:
         unreachable_reason=np.asarray([str(r) for _, _, r in un], dtype=str),
         joint_limits_deg=np.asarray(cell.robot.limits_deg, f4),
         paint_speed_mm_s=np.asarray(cell.motion.paint_speed_mm_s, f4),
-        presentation_angles_deg=np.asarray(angles, f4))
+        presentation_labels=np.array([pres.label(k) for k in range(pres.count)], dtype=str))
 
 
 def _path_presentation(trajectory, n_paths: int) -> np.ndarray:

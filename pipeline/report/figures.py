@@ -15,9 +15,9 @@ MAX_PLOT_SAMPLES = 3000
 
 
 def presentation_label(data: ReportData, k: int) -> str:
-    """'presentation 1 (turntable 90 deg)' or 'presentation 1'."""
-    angles = data.presentation_angles_deg
-    return f"presentation {k} (turntable {angles[k]:g}°)" if k < len(angles) else f"presentation {k}"
+    """'presentation 1 (turntable at 90.0 deg)' or 'presentation 1'."""
+    labels = data.presentation_labels
+    return f"presentation {k} ({labels[k]})" if k < len(labels) else f"presentation {k}"
 
 
 def view_3d(data: ReportData, target_um: float | None) -> go.Figure:

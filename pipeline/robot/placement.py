@@ -71,14 +71,17 @@ def reachable_share(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray, 
 def placement_at(cell: CellConfig, bounds_mm: np.ndarray, gap_mm: float, height_mm: float,
                  yaw_deg: float) -> Placement:
     """The centre distance that leaves gap_mm between the robot base axis and the part's nearest point, over every
-    turntable angle (the part's corners turned by yaw + angle)."""
+    turntable angle and tilt (the part's corners turned by yaw + angle, then leant about its lowest point)."""
     pres = cell.presentation
     lo, hi = np.asarray(bounds_mm, float)
-    corners = np.array([[x, y] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]) - (lo[:2] + hi[:2]) / 2
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    corners -= [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]]
     angles = pres.angles_deg if pres.kind == "turntable" else (0.0,)
+    tilts = np.radians(pres.tilts_deg if pres.kind == "turntable" else (0.0,))[:, None, None]
     a = np.radians(yaw_deg + np.asarray(angles, float))[:, None]
-    reach_back = (np.cos(a) * corners[:, 0] - np.sin(a) * corners[:, 1]).max()   # corner nearest the robot
-    return Placement(float(gap_mm + reach_back), float(height_mm), float(yaw_deg))
+    toward = np.cos(a) * corners[:, 0] - np.sin(a) * corners[:, 1]   # (angles, corners) along base x
+    leant = np.cos(tilts) * toward + np.sin(tilts) * corners[:, 2]   # (tilts, angles, corners)
+    return Placement(float(gap_mm - leant.min()), float(height_mm), float(yaw_deg))
 
 
 def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,

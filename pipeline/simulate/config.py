@@ -15,6 +15,8 @@ class SimConfig:
     gun, speed_mm_s:  the cell's gun and paint speed (the coat the coverage target follows is the one a pass at
                       speed_mm_s lays).
     floor:            the part rests on a floor at its lowest z: nothing reaches it from below that plane.
+    floor_tilt_deg:   a tilting positioner leans the resting part up to this far (its faces that look down
+                      become paintable down to that angle; see paintable_exterior).
     pose_spacing_mm:  the cell's sampling step along paths. Timed trajectories are sampled every time_step_s =
                       pose_spacing_mm / speed_mm_s at most (10 mm at 250 mm/s: 0.04 s; across a 150 mm footprint the
                       sum stays within about 1 % of the integral); untimed pose sets get dwell = spacing / speed per
@@ -39,6 +41,7 @@ class SimConfig:
     speed_mm_s: float
     floor: bool
     pose_spacing_mm: float
+    floor_tilt_deg: float = 0.0
     max_edge_mm: float = 25.0
     two_sided: bool | None = None
     exterior_directions: int = 64

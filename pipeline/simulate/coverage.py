@@ -198,9 +198,17 @@ def _visible_figures(surface: PaintSurface, thickness_um: np.ndarray, target_um:
                                   config.film_tolerance).in_spec,
         "cannot_paint_area_mm2": float(areas[out_of_reach].sum()),
         "cannot_paint_share": float(areas[out_of_reach].sum() / total) if total else 0.0,
-        "cannot_paint_why": ("faces that look down above the floor: the cell sprays from above a standing part "
-                             "(hang the part to paint them)") if out_of_reach.any() else "",
+        "cannot_paint_why": (_cannot_paint_why(config) if out_of_reach.any() else ""),
     }
+
+
+def _cannot_paint_why(config: SimConfig) -> str:
+    """Why faces of the visible surface are outside the paintable area."""
+    if config.floor_tilt_deg > 0:
+        return (f"faces that look down more than {config.floor_tilt_deg:g} deg, the positioner's largest tilt: no "
+                "presentation turns them toward a gun that sprays from above the part's base")
+    return ("faces that look down above the floor: the cell sprays from above a standing part (hang the part, or "
+            "use a tilt-rotate positioner such as examples/cells/tilt_rotate.toml)")
 
 
 def _area_share(thickness_um: np.ndarray, target_um: float, weights: np.ndarray) -> float:

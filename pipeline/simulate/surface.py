@@ -137,14 +137,15 @@ class PaintSurface:
         else:
             self.two_sided = bool(config.two_sided)
         self._occlusion = _Occlusion(vertices, self.mesh.faces)
-        self.exterior = paintable_exterior(self, config.exterior_directions, config.floor)
+        self.exterior = paintable_exterior(self, config.exterior_directions, config.floor, config.floor_tilt_deg)
         self._floor, self._directions = config.floor, config.exterior_directions
 
     @functools.cached_property
     def visible_faces(self) -> np.ndarray:
         """(F,) bool: the whole visible surface, seen from any side, less where a part standing on a floor touches
         it (faces looking down within CONTACT_MM of its lowest point). The exterior the cell can paint is a subset:
-        with a floor, nothing is sprayed from below (faces that look down stay unpainted unless the part hangs)."""
+        with a floor, nothing is sprayed from below (faces that look down stay unpainted unless the part hangs or a
+        positioner tilts it)."""
         if not self._floor:
             return self.exterior
         seen = paintable_exterior(self, self._directions, floor=False)
@@ -172,21 +173,28 @@ def _fibonacci_sphere(n: int) -> np.ndarray:
     return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
 
 
-def paintable_exterior(surface: PaintSurface, n_directions: int = 64, floor: bool = False) -> np.ndarray:
+def paintable_exterior(surface: PaintSurface, n_directions: int = 64, floor: bool = False,
+                       tilt_deg: float = 0.0) -> np.ndarray:
     """(F,) bool: faces whose centroid can be seen from outside the part's bounding box along at least one of
     `n_directions` evenly spread directions on the face's paintable side(s). Faces inside closed cavities or pressed
     against another body are not paintable. With floor=True the part rests on the plane z = its lowest vertex and no
-    ray may arrive from below that plane (so a resting part's bottom counts only where it is visible)."""
+    ray may arrive from below the horizontal (so a resting part's bottom counts only where it is visible); a
+    positioner that leans the part up to tilt_deg lets rays arrive up to that far below the part's horizontal, never
+    on the faces it rests on (looking down within CONTACT_MM of its lowest point)."""
     dirs = _fibonacci_sphere(n_directions)
     stride = next(k for k in range(int(n_directions * 0.618), n_directions) if math.gcd(k, n_directions) == 1)
     dirs = dirs[(np.arange(n_directions) * stride) % n_directions]  # consecutive tries point far apart
     reach = 2.0 * float(np.linalg.norm(surface.mesh.extents)) + 1.0
+    lowest_z = -math.sin(math.radians(min(abs(tilt_deg), 90.0))) + 1e-6
+    resting = (surface.normals[:, 2] < -0.9) & (surface.centroids_mm[:, 2] <= surface.mesh.bounds[0][2] + CONTACT_MM)
     exterior = np.zeros(surface.n_faces, dtype=bool)
     for d in dirs:
-        if floor and d[2] <= 1e-6:
+        if floor and d[2] <= lowest_z:
             continue
         facing = surface.normals @ d
         usable = (np.abs(facing) > 0.1) if surface.two_sided else (facing > 0.1)
+        if floor and d[2] <= 1e-6:
+            usable &= ~resting
         f = np.flatnonzero(usable & ~exterior)
         if not len(f):
             continue

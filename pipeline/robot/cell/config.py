@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from ...simulate import SimConfig
 from ..model import RobotModel
@@ -69,8 +70,10 @@ class CellConfig:
     def sim_config(self, **settings) -> SimConfig:
         """The simulator's settings for this cell: its gun, paint speed (which sets the coat coverage is judged
         against), paint specification and sampling step, and the underside left out of the paintable area unless
-        the part hangs. `settings`: the simulator's own (max_edge_mm, target_um, ...; see ocmg.simulate.SimConfig)."""
+        the part hangs (or, as far as it leans, a tilting positioner shows it). `settings`: the simulator's own
+        (max_edge_mm, target_um, ...; see ocmg.simulate.SimConfig)."""
         return SimConfig(gun=self.tool.gun, speed_mm_s=self.motion.paint_speed_mm_s, floor=not self.hanging,
+                         floor_tilt_deg=self.presentation.max_tilt_deg,
                          pose_spacing_mm=self.motion.grid_mm, film_um=self.paint.target_um,
                          film_tolerance=self.paint.tolerance, **settings)
 
@@ -154,11 +157,17 @@ class CellConfig:
         else:
             axis = placed[:3, :3] @ ((np.asarray(bounds_mm[0]) + np.asarray(bounds_mm[1])) / 2) + placed[:3, 3]
             axis[2] = 0.0
+        lo, hi = np.asarray(bounds_mm, float)
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        lowest = float((corners @ placed[:3, :3].T + placed[:3, 3])[:, 2].min())
         out = []
-        for lift in pres.lifts_mm:
-            for angle in pres.angles_deg:
-                spin = pose_matrix(axis + [0.0, 0.0, lift], (0.0, 0.0, angle)) @ pose_matrix(-axis, (0.0, 0.0, 0.0))
-                out.append(spin @ placed)
+        for tilt in pres.tilts_deg:
+            for lift in pres.lifts_mm:
+                pivot = axis + [0.0, 0.0, lowest + lift]
+                lean = _about(pivot, _tilt_axis(axis), tilt) @ pose_matrix([0.0, 0.0, lift], (0.0, 0.0, 0.0))
+                for angle in pres.angles_deg:
+                    spin = _about(axis, np.array([0.0, 0.0, 1.0]), angle)
+                    out.append(lean @ spin @ placed)
         return np.stack(out)
 
     def base_to_part(self, part_to_base: np.ndarray, track_mm) -> np.ndarray:
@@ -183,6 +192,22 @@ class CellConfig:
 
     def with_robot(self, robot: RobotModel) -> "CellConfig":
         return replace(self, robot=robot, robot_ref=robot.name)
+
+
+def _tilt_axis(axis_mm: np.ndarray) -> np.ndarray:
+    """(3,) unit horizontal axis square to the line from the robot base to the turntable's centre axis_mm (3,),
+    oriented so that a positive turn about it leans the part's top away from the robot."""
+    radial = np.array([axis_mm[0], axis_mm[1], 0.0])
+    radial = radial / np.linalg.norm(radial) if np.linalg.norm(radial) > 1e-9 else np.array([1.0, 0.0, 0.0])
+    return np.cross([0.0, 0.0, 1.0], radial)
+
+
+def _about(point_mm: np.ndarray, axis: np.ndarray, angle_deg: float) -> np.ndarray:
+    """(4, 4) rotation by angle_deg about the line through point_mm (3,) along the unit axis (3,)."""
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_rotvec(math.radians(angle_deg) * np.asarray(axis, float)).as_matrix()
+    T[:3, 3] = point_mm - T[:3, :3] @ point_mm
+    return T
 
 
 def default_cell() -> CellConfig:

@@ -151,34 +151,67 @@ class ReachConfig:
 @dataclass(frozen=True)
 class PresentationConfig:
     """kind "turntable": angles_deg about a vertical axis at axis_xy_mm (None: through the placed part's bounding-box
-    centre), at each of lifts_mm (a lifting turntable raises the part by that much; presentations run through the
-    angles at the first lift, then at the next); kind "stations": one transform per station; kind "fixed": the part
-    stays where it is placed. index_time_s: how long a re-presentation takes (the robot parked at home). index_by
-    (turntable): "axis", the turntable is a controller axis (eax_a, E1) that the programs turn with the move to the
-    next presentation, no fixed wait (a lift change still waits index_time_s: the lift is not in the programs);
-    "wait", the turntable indexes on its own while the program waits index_time_s."""
+    centre), at each of lifts_mm (a lifting turntable raises the part by that much) and each of tilts_deg (a
+    tilt-rotate positioner: the turntable leans about a horizontal axis through its centre at the part's lowest
+    point, square to the line from the robot base; a positive tilt leans the part's top away from the robot, turning
+    its front and the ceilings of its compartments toward the gun). Presentations run through the angles, then the
+    lifts, then the tilts. kind "stations": one transform per station; kind "fixed": the part stays where it is
+    placed. index_time_s: how long a re-presentation takes (the robot parked at home). index_by (turntable): "axis",
+    the turntable and the tilt are controller axes (eax_a and eax_c, E1 and E3) that the programs move with the move
+    to the next presentation, no fixed wait (a lift change still waits index_time_s: the lift is not in the
+    programs); "wait", the positioner indexes on its own while the program waits index_time_s."""
 
     kind: str = "turntable"
     angles_deg: tuple[float, ...] = (0.0, 90.0, 180.0, 270.0)
     axis_xy_mm: tuple[float, float] | None = None
     lifts_mm: tuple[float, ...] = (0.0,)
+    tilts_deg: tuple[float, ...] = (0.0,)
     stations: tuple[Station, ...] = ()
     index_time_s: float = 4.0
     index_by: str = "axis"
 
     @property
     def count(self) -> int:
-        return {"turntable": len(self.angles_deg) * len(self.lifts_mm), "stations": len(self.stations),
-                "fixed": 1}[self.kind]
+        return {"turntable": len(self.angles_deg) * len(self.lifts_mm) * len(self.tilts_deg),
+                "stations": len(self.stations), "fixed": 1}[self.kind]
+
+    @property
+    def tilting(self) -> bool:
+        """A turntable that leans the part (some tilt is not 0)."""
+        return self.kind == "turntable" and any(t != 0.0 for t in self.tilts_deg)
+
+    @property
+    def max_tilt_deg(self) -> float:
+        """The farthest the positioner leans the part from upright (0 without a tilt axis)."""
+        return max(abs(t) for t in self.tilts_deg) if self.kind == "turntable" else 0.0
 
     def turntable_deg(self, presentation) -> np.ndarray:
-        """A turntable's angle (deg) at presentation indices (array): the presentations run through angles_deg at
-        each lift in turn."""
+        """A turntable's angle (deg) at presentation indices (array)."""
         return np.asarray(self.angles_deg, float)[np.asarray(presentation) % len(self.angles_deg)]
 
     def lift_mm(self, presentation) -> np.ndarray:
         """A turntable's lift (mm) at presentation indices (array)."""
-        return np.asarray(self.lifts_mm, float)[np.asarray(presentation) // len(self.angles_deg)]
+        lifts = np.asarray(self.lifts_mm, float)
+        return lifts[(np.asarray(presentation) // len(self.angles_deg)) % len(lifts)]
+
+    def tilt_deg(self, presentation) -> np.ndarray:
+        """A tilt-rotate positioner's tilt (deg) at presentation indices (array)."""
+        return np.asarray(self.tilts_deg, float)[np.asarray(presentation) // (len(self.angles_deg) *
+                                                                             len(self.lifts_mm))]
+
+    def label(self, presentation: int) -> str:
+        """What presentation p is, for people: "turntable at 90.0 deg, tilted 45.0 deg, lifted 300 mm", "station 2"."""
+        p = int(presentation)
+        if self.kind == "stations":
+            return f"station {p + 1}"
+        if self.kind == "fixed":
+            return "fixed"
+        text = f"turntable at {float(self.turntable_deg(p)):.1f} deg"
+        if self.tilting:
+            text += f", tilted {float(self.tilt_deg(p)):.1f} deg"
+        if len(self.lifts_mm) > 1:
+            text += f", lifted {float(self.lift_mm(p)):.0f} mm"
+        return text
 
 
 @dataclass(frozen=True)

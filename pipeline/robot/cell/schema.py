@@ -116,6 +116,7 @@ KEYS: tuple[Key, ...] = (
     Key("presentation", "angles_deg", "presentation.angles_deg", "list", "deg", when=_TURNTABLE),
     _vector("presentation", "axis_xy_mm", "mm", 2, when=_TURNTABLE, unset="none: the part's vertical centre line"),
     Key("presentation", "lifts_mm", "presentation.lifts_mm", "list", "mm", low=0.0, when=_TURNTABLE),
+    Key("presentation", "tilts_deg", "presentation.tilts_deg", "list", "deg", low=-90.0, high=90.0, when=_TURNTABLE),
     _number("presentation", "index_time_s", "s", 0.0),
     Key("presentation", "index_by", "presentation.index_by", "choice", choices=("axis", "wait"), when=_TURNTABLE),
     Key("presentation", "stations", "presentation.stations", "tables", when=("kind", ("stations",)), required=True),
