@@ -12,6 +12,7 @@ from ocmg.data.synth.raster import box, solid
 from ocmg.paths import Paths
 from ocmg.raster import RasterConfig, plan_raster
 from ocmg.repair import RepairConfig, patch_directions, repair_poses, uncovered_patches
+from ocmg.repair.candidates import facing_patches
 from ocmg.simplify import RdpConfig
 from ocmg.robot.cell import default_cell
 from ocmg.simulate import PaintSurface, coverage_figures, simulate_paths
@@ -26,19 +27,26 @@ def _without_longest_path(paths: Paths) -> Paths:
     return Paths.from_list([p for i, p in enumerate(paths) if i != drop])
 
 
-def test_uncovered_faces_form_one_patch_per_connected_area_that_looks_one_way():
-    """Both ends of a box left bare, each with strips of the top and sides: a patch per end and per facing, so
-    that each has directions that see all of it."""
+def test_uncovered_faces_form_one_patch_per_connected_area():
     surface = PaintSurface(a_box(), SIM)
-    x, n = surface.centroids_mm[:, 0], surface.normals
+    x = surface.centroids_mm[:, 0]
     thickness = np.where((np.abs(x) > 240) & (surface.centroids_mm[:, 2] > 100), 0.0, 20.0)
     patches = uncovered_patches(surface, coverage_figures(surface, thickness, SIM))
-    for p in patches:
-        assert abs(np.sign(x[p]).mean()) == 1.0                       # one end
-        assert (n[p] @ n[p[0]]).min() > 0.99                            # one facing (the box's faces are planes)
-    ends = [p for p in patches if n[p[0], 0] > 0.9 or n[p[0], 0] < -0.9]
-    assert len(ends) == 2 and sum(map(len, ends)) == int(((np.abs(n[:, 0]) > 0.9) & (thickness == 0)).sum())
-    assert len(patches) == 2 * 4                                        # each end: its face, the top and 2 sides
+    assert len(patches) == 2
+    assert sorted(np.sign(x[p]).mean() for p in patches) == [-1.0, 1.0]
+
+
+def test_a_patch_no_direction_sees_is_split_into_its_facings():
+    """One bare end of a box with strips of the top and sides: four parts that each look one way; the end face
+    whole."""
+    surface = PaintSurface(a_box(), SIM)
+    x, n = surface.centroids_mm[:, 0], surface.normals
+    bare = np.flatnonzero((x > 240) & (surface.centroids_mm[:, 2] > 100))
+    parts = facing_patches(surface, bare)
+    assert len(parts) == 4 and sum(map(len, parts)) == len(bare)
+    for p in parts:
+        assert (n[p] @ n[p[0]]).min() > 0.99
+    assert any(set(p) == set(bare[n[bare, 0] > 0.9]) for p in parts)
 
 
 def test_a_patch_is_sprayed_from_where_the_nozzle_sees_it():

@@ -17,10 +17,14 @@ REPAIR_TILTS_DEG = (0.0, 25.0, 45.0, 65.0, 80.0)  # per-face directions of the l
 
 
 def uncovered_patches(surface: PaintSurface, coverage: Coverage) -> list[np.ndarray]:
-    """Connected patches of the uncovered exterior faces that look the same way (their normals in one of the 26
-    direction bins): arrays of face indices into surface, largest first. A compartment left bare is five patches
-    (floor, ceiling, sides, back), each with directions of its own, not one that no direction sees."""
+    """Connected patches of the uncovered exterior faces: arrays of face indices into surface, largest first."""
     faces = np.asarray(coverage.uncovered_faces, int)
+    return [faces[g] for g in corner_components(surface, faces, np.zeros(len(faces), int))]
+
+
+def facing_patches(surface: PaintSurface, faces: np.ndarray) -> list[np.ndarray]:
+    """A patch split into its connected parts that look the same way (normals in one of the 26 direction bins),
+    largest first: a compartment left bare, which no one direction sees, is five (floor, ceiling, sides, back)."""
     bins = np.argmax(surface.normals[faces] @ BINS.T, axis=1)
     return [faces[g] for g in corner_components(surface, faces, bins)]
 

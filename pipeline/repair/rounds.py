@@ -10,7 +10,7 @@ import numpy as np
 from ..paths import Paths
 from ..raster import RasterConfig, floor_z
 from ..simulate import Coverage, PaintSurface, SimConfig, coverage_figures, simulate_paths
-from .candidates import (Screen, choose_candidate, concat_paths, patch_directions, patch_paths,
+from .candidates import (Screen, choose_candidate, concat_paths, facing_patches, patch_directions, patch_paths,
                          patch_paths_per_face, round_directions, uncovered_patches)
 from .config import RepairConfig
 
@@ -59,13 +59,18 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, sim: SimConfig, con
         if current.absolute_coverage >= config.target or left <= 0:
             break
         offers, n_paths = [], 0  # per patch: its candidate path lists
-        for faces in uncovered_patches(surface, current):
+        queue = uncovered_patches(surface, current)
+        while queue:
+            faces = queue.pop(0)
             if n_paths >= min(config.max_paths, left):
                 break
             if exhausted[faces].all():
                 continue
             k = int(tries[faces].max())
             directions = round_directions(patch_directions(surface, faces, gun, fz, raster, config.min_visible), k)
+            if not directions and len(split := facing_patches(surface, faces)) > 1:
+                queue[:0] = split      # no direction sees the whole patch: its facings one by one
+                continue
             if surface.areas_mm2[faces].sum() < smallest:   # left to the neighbouring passes' fan, if any sees it
                 exhausted[faces] |= not directions and k == 0
                 continue
