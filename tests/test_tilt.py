@@ -3,6 +3,7 @@ programs move."""
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ from ocmg.simulate import PaintSurface
 from test_export_formats import decode
 from test_export_grammars import small_program
 
+CELL = str(Path(__file__).parents[1] / "examples" / "cells" / "tilt_rotate.toml")
 TILTING = PresentationConfig(angles_deg=(0.0, 90.0, 180.0, 270.0), tilts_deg=(0.0, 60.0))
 
 
@@ -38,7 +40,7 @@ def test_a_tilt_rotate_positioner_leans_every_turn_back_about_the_parts_lowest_p
 
 
 def test_the_shipped_tilt_rotate_cell_reads_and_out_of_range_tilts_are_refused(tmp_path):
-    cell = read_cell_file("examples/cells/tilt_rotate.toml")[0]
+    cell = read_cell_file(CELL)[0]
     assert cell.presentation.tilting and cell.presentation.count == 8
     assert cell.sim_config().floor_tilt_deg == 60.0
     bad = tmp_path / "cell.toml"
@@ -83,3 +85,39 @@ def test_the_programs_move_the_tilt_as_the_third_external_axis():
     assert ";presentation 2: turntable at 0.0 deg, tilted 60.0 deg (E1, E3)" in out["krl"]
     assert "E1 0.000,E2 0.000,E3 60.000," in out["krl"]
     assert "E3 = 60.000 deg" in out["fanuc-ls"]
+
+
+@pytest.mark.slow
+def test_a_cabinet_through_the_tilt_rotate_cell_is_painted_inside_its_compartments_ceilings_included(tmp_path):
+    """`ocmg run` (the real CLI) on a generated 1 x 2 cabinet through examples/cells/tilt_rotate.toml: nothing of
+    its visible surface is outside what the cell can paint, most of it is painted, the leant presentations paint,
+    and every sample's joints put the gun where the part frame of its presentation says (the program runs as
+    simulated)."""
+    import csv
+    import json
+
+    from ocmg.robot.cell import Placement
+    from ocmg.robot.opw import forward
+    from helpers import ocmg
+
+    size = (500.0, 300.0, 520.0)
+    mesh = shelf_mesh(size, 18.0, even_columns(size, 18.0, 1, 2))
+    part = tmp_path / "cabinet.stl"
+    mesh.export(part)
+    r = ocmg("run", part, "--out", tmp_path / "out", "--cell", CELL)
+    assert r.returncode == 0, r.stdout + r.stderr
+    summary = json.loads((tmp_path / "out" / "cabinet" / "summary.json").read_text())
+    visible = summary["coverage_figures"]["visible_surface"]
+    assert visible["cannot_paint_share"] == 0.0 and visible["coverage"] > 0.9
+    rows = list(csv.DictReader((tmp_path / "out" / "cabinet" / "waypoints.csv").open()))
+    painted = [row for row in rows if row["spray"] == "1"]
+    assert {int(row["presentation"]) for row in painted} & {4, 5, 6, 7}     # leant back 60 deg
+    cell = read_cell_file(CELL)[0]
+    pl = summary["placement"]
+    frames = cell.part_to_base(mesh.bounds, Placement(pl["distance_mm"], pl["height_mm"], pl["yaw_deg"]))
+    joints = np.radians([[float(row[f"j{k}_deg"]) for k in range(1, 7)] for row in painted])
+    tcp = forward(cell.robot, joints) @ cell.flange_to_tcp()
+    part_xyz = np.array([[float(row[k]) for k in ("x_mm", "y_mm", "z_mm")] for row in painted])
+    p = np.array([int(row["presentation"]) for row in painted])
+    base_xyz = np.einsum("nij,nj->ni", frames[p, :3, :3], part_xyz) + frames[p, :3, 3]
+    np.testing.assert_allclose(tcp[:, :3, 3], base_xyz, atol=1.0)   # the summary's placement is rounded
