@@ -36,6 +36,7 @@ from .report import part_report, report_data, write_index
 from .settings import RunSettings, file_sha256
 from .simplify import simplify
 from .simulate import Coverage, PaintSurface, simulate_trajectory
+from .simulate.cavities import cavity_account, find_cavities
 from .write import json_bytes, write_atomic, write_folder
 
 
@@ -170,6 +171,7 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
                   else plan_info["planner"]),
         "plan": plan_info,
         "repair": None if repaired is None else repaired.log,
+        "cavities": None if coverage is None else cavity_figures(surface, simple, reached, coverage, repaired),
         "modulation": modulation,
         "cell": settings.cell.source,
         "robot": settings.cell.robot.name,
@@ -241,6 +243,17 @@ def program_figures(planned: Paths, simple: Paths, reached: Reach, trajectory: T
         "presentations_used": sorted({int(p) for p in reached.presentation if p >= 0}),
         "placement": reached.placement_dict(settings.cell),
     }
+
+
+def cavity_figures(surface: PaintSurface, paths: Paths, reached: Reach, coverage: Coverage, repaired) -> list[dict]:
+    """The summary's account per cavity (ocmg.simulate.cavities): painted share and why the rest is bare (a
+    fraction of a second, counted with the report's stage time)."""
+    starts = np.r_[0, np.cumsum(np.bincount(paths.path_ids, minlength=paths.n_paths))]
+    poses = sorted(reached.unreachable)
+    points = np.array([paths.positions_mm[starts[p] + i] for p, i, _ in poses]).reshape(-1, 3)
+    left = repaired.log["patches_left"]["largest"] if repaired is not None else []
+    return cavity_account(find_cavities(surface), surface, coverage.uncovered_faces, points,
+                          [str(r) for _, _, r in poses], left)
 
 
 def spray_time_s(trajectory: Trajectory) -> float:

@@ -91,8 +91,8 @@ def test_the_programs_move_the_tilt_as_the_third_external_axis():
 def test_a_cabinet_through_the_tilt_rotate_cell_is_painted_inside_its_compartments_ceilings_included(tmp_path):
     """`ocmg run` (the real CLI) on a generated 1 x 2 cabinet through examples/cells/tilt_rotate.toml: nothing of
     its visible surface is outside what the cell can paint, most of it is painted, the leant presentations paint,
-    and every sample's joints put the gun where the part frame of its presentation says (the program runs as
-    simulated)."""
+    each compartment is accounted for (painted share, why not all) in the summary and the report, and every
+    sample's joints put the gun where the part frame of its presentation says (the program runs as simulated)."""
     import csv
     import json
 
@@ -109,6 +109,10 @@ def test_a_cabinet_through_the_tilt_rotate_cell_is_painted_inside_its_compartmen
     summary = json.loads((tmp_path / "out" / "cabinet" / "summary.json").read_text())
     visible = summary["coverage_figures"]["visible_surface"]
     assert visible["cannot_paint_share"] == 0.0 and visible["coverage"] > 0.9
+    cavities = summary["cavities"]              # the two compartments, each accounted for
+    assert [c["opens_toward"] for c in cavities] == ["-y", "-y"]
+    assert all(c["painted"] > 0.8 and (c["why"] or c["painted"] == 1.0) for c in cavities)
+    assert "<h2>Cavities</h2>" in (tmp_path / "out" / "cabinet" / "report.html").read_text()
     rows = list(csv.DictReader((tmp_path / "out" / "cabinet" / "waypoints.csv").open()))
     painted = [row for row in rows if row["spray"] == "1"]
     assert {int(row["presentation"]) for row in painted} & {4, 5, 6, 7}     # leant back 60 deg

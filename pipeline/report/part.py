@@ -109,6 +109,21 @@ def _paths_table(data: ReportData) -> str:
             f"<tbody>{rows}</tbody></table>")
 
 
+def _cavities_table(summary: dict) -> str:
+    """Per cavity (compartment, open top): where, its opening, how much of its inside is painted and why not all."""
+    cavities = summary.get("cavities") or []
+    if not cavities:
+        return ""
+    rows = "".join(
+        f"<tr><td class='num'>{c['cavity']}</td><td>{esc(', '.join(f'{x:.0f}' for x in c['centre_mm']))}</td>"
+        f"<td>{esc(' x '.join(f'{x:.0f}' for x in c['size_mm']))}</td><td>{esc(c['opens_toward'])}</td>"
+        f"<td class='num{' bad' if c['painted'] < 0.95 else ''}'>{_pct(c['painted'])}</td>"
+        f"<td>{'<br>'.join(esc(w) for w in c['why']) or '-'}</td></tr>" for c in cavities)
+    return ("<h2>Cavities</h2><table><thead><tr><th class='num'>cavity</th><th>centre mm</th><th>size mm</th>"
+            "<th>opens toward</th><th class='num'>inside painted</th><th>why not all</th></tr></thead>"
+            f"<tbody>{rows}</tbody></table>")
+
+
 def part_report(summary: dict, data: ReportData) -> str:
     """The whole page of one part, as text."""
     name = esc(summary.get("part", "?"))
@@ -138,6 +153,7 @@ title to toggle all its paths. Cones point along each path; dashed lines are spr
 {figure_block(figs.view_3d(data, cf.get("target_um")), "view-3d")}
 <div class="plots">{plot_html}</div>
 <section><h2>Joint angles</h2>{figure_block(figs.joints_plot(data), "plot-joints")}</section>
+{_cavities_table(summary)}
 <h2>Problems</h2>
 {problem_list}
 <h2>Paths</h2>

@@ -42,6 +42,12 @@ class _Occlusion:
         return self.scene.run((origins - self.offset).astype(np.float32), directions.astype(np.float32),
                               dists=lengths.astype(np.float32), query="OCCLUDED") == -1
 
+    def first(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """(n,) index of the first triangle each ray origins (n, 3) + t unit directions (n, 3), t > 0, hits (-1:
+        none)."""
+        return self.scene.run((origins - self.offset).astype(np.float32), directions.astype(np.float32),
+                              query="INTERSECT")
+
 
 def subdivide_triangles(triangles: np.ndarray, max_edge_mm: float,
                         max_faces: int = 2_000_000) -> tuple[np.ndarray, np.ndarray]:
@@ -156,6 +162,10 @@ class PaintSurface:
     @property
     def n_faces(self) -> int:
         return len(self.centroids_mm)
+
+    def first_hit(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """(n,) the face each ray from origins (n, 3) along unit directions (n, 3) meets first (-1: none)."""
+        return np.asarray(self._occlusion.first(origins, directions), int)
 
     def visible(self, origins: np.ndarray, directions: np.ndarray, distances: np.ndarray) -> np.ndarray:
         """(n,) bool: the points origins (n, 3) + distances (n,) * unit directions (n, 3), on the surface, are seen
