@@ -39,6 +39,21 @@ def test_a_tilt_rotate_positioner_leans_every_turn_back_about_the_parts_lowest_p
     np.testing.assert_array_equal(cell.presentation.tilt_deg(np.arange(8)), [0, 0, 0, 0, 60, 60, 60, 60])
 
 
+def test_auto_placement_keeps_a_leant_part_out_of_the_floor():
+    """A low, deep part that the default cell would stand on the floor: leant back 60 degrees its back edge would
+    go below it, so the tilting cell raises the table."""
+    bounds = np.array([[-400.0, -400.0, 0.0], [400.0, 400.0, 200.0]])
+    low = replace(default_cell(), height_range_mm=(0.0, 300.0))
+    cell = replace(low, presentation=TILTING)
+    for c in (low, cell):
+        placement = c.default_placement(bounds)
+        corners = np.array([[x, y, z, 1.0] for x in bounds[:, 0] for y in bounds[:, 1] for z in bounds[:, 2]])
+        lowest = min((T @ corners.T)[2].min() for T in c.part_to_base(bounds, placement))
+        assert lowest >= c.floor_z_mm - 1e-6
+    dip = 400.0 * np.sqrt(2) * np.sin(np.pi / 3)
+    assert low.default_placement(bounds).height_mm == 300.0 and cell.heights_mm(bounds) == pytest.approx((dip, dip))
+
+
 def test_the_shipped_tilt_rotate_cell_reads_and_out_of_range_tilts_are_refused(tmp_path):
     cell = read_cell_file(CELL)[0]
     assert cell.presentation.tilting and cell.presentation.count == 8

@@ -95,7 +95,7 @@ def choose_placement(cell: CellConfig, tcp_part: np.ndarray, groups: np.ndarray,
     default = cell.default_placement(bounds_mm)
     pres = cell.presentation
     fixed_axis = pres.kind == "turntable" and pres.axis_xy_mm is not None
-    h_lo, h_hi = cell.height_range_mm
+    h_lo, h_hi = cell.heights_mm(bounds_mm)
     heights = list(np.unique(np.linspace(h_lo, h_hi, HEIGHT_STEPS)))
     period = 360.0 / len(pres.angles_deg) if pres.kind == "turntable" else 360.0
     yaws = list(np.arange(0.0, period - 1e-9, YAW_STEP_DEG))

@@ -122,7 +122,17 @@ class CellConfig:
             half = 0.5 * math.hypot(ext[0], ext[1]) if pres.kind == "turntable" else 0.5 * ext[0]
             distance = self.auto_near_mm() + half
         height = self.robot.c1 + 0.5 * self.robot.c2 + self.base_height_mm - 0.5 * ext[2]
-        return Placement(distance, float(np.clip(height, *self.height_range_mm)), 0.0)
+        return Placement(distance, float(np.clip(height, *self.heights_mm(bounds_mm))), 0.0)
+
+    def heights_mm(self, bounds_mm: np.ndarray) -> tuple[float, float]:
+        """The range of heights auto placement may give the part's lowest point: height_range_mm, raised (above its
+        top if need be: a part leant into the floor makes no program) where a tilting positioner would lean the
+        part into the floor (the pivot is at its lowest point: a part leant t dips up to its largest distance from
+        the turntable axis x sin t below it)."""
+        lo, hi = self.height_range_mm
+        ext = np.asarray(bounds_mm[1], float) - np.asarray(bounds_mm[0], float)
+        dip = 0.5 * math.hypot(ext[0], ext[1]) * math.sin(math.radians(self.presentation.max_tilt_deg))
+        return max(lo, dip), max(hi, dip)
 
     def placed_part_pose(self, bounds_mm: np.ndarray, placement: Placement | None = None) -> np.ndarray:
         """(4, 4) part -> base at presentation 0, before any turntable or station transform.
