@@ -12,7 +12,7 @@ from ocmg.data.synth.cuboids import generate_cuboids
 from helpers import ocmg
 
 WAYPOINT_COLUMNS = ("path_id,point_index,time_s,x_mm,y_mm,z_mm,ax,ay,az,speed_mm_s,spray,presentation,track_mm,"
-                    "j1_deg,j2_deg,j3_deg,j4_deg,j5_deg,j6_deg").split(",")
+                    "j1_deg,j2_deg,j3_deg,j4_deg,j5_deg,j6_deg,turntable_deg,tilt_deg,lift_mm").split(",")
 SUMMARY_KEYS = {"part", "n_paths", "path_length_mm", "spray_time_s", "cycle_time_s", "coverage", "reachable",
                 "unreachable_poses", "model", "config_sha256"}
 

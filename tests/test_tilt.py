@@ -131,6 +131,8 @@ def test_a_cabinet_through_the_tilt_rotate_cell_is_painted_inside_its_compartmen
     rows = list(csv.DictReader((tmp_path / "out" / "cabinet" / "waypoints.csv").open()))
     painted = [row for row in rows if row["spray"] == "1"]
     assert {int(row["presentation"]) for row in painted} & {4, 5, 6, 7}     # leant back 60 deg
+    assert all(float(row["tilt_deg"]) == (60.0 if int(row["presentation"]) >= 4 else 0.0) for row in rows)
+    assert all(float(row["turntable_deg"]) == 90.0 * (int(row["presentation"]) % 4) for row in rows)
     cell = read_cell_file(CELL)[0]
     pl = summary["placement"]
     frames = cell.part_to_base(mesh.bounds, Placement(pl["distance_mm"], pl["height_mm"], pl["yaw_deg"]))
