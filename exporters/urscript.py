@@ -101,7 +101,8 @@ def _moves(program, options, out: int) -> list[list[str]]:
         if c.dwell_s[i] > 0:
             lines.append(f"  sleep({number(c.dwell_s[i], 3)})")
         elif c.change[i] and i > 0:      # a UR controller has no external axis to turn the table with the move
-            lines.append(f"  sleep({number(cell.presentation.index_time_s, 3)})  # the turntable indexes")
+            lines.append(f"  sleep({number(cell.presentation.index_time_s, 3)})  # the positioner indexes to "
+                         f"{comment_text(cell.presentation.label(int(c.presentation[i])), 80)}")
         blocks.append(lines)
     return blocks
 
