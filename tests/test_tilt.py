@@ -13,7 +13,7 @@ from ocmg.exporters import fanuc_ls, krl, rapid
 from ocmg.exporters.cycle import cycle_of
 from ocmg.plugins import Program
 from ocmg.robot.cell import PresentationConfig, default_cell, read_cell_file
-from ocmg.simulate import PaintSurface
+from ocmg.simulate import PaintSurface, coverage_figures
 from test_export_formats import decode
 from test_export_grammars import small_program
 
@@ -142,3 +142,18 @@ def test_a_cabinet_through_the_tilt_rotate_cell_is_painted_inside_its_compartmen
     p = np.array([int(row["presentation"]) for row in painted])
     base_xyz = np.einsum("nij,nj->ni", frames[p, :3, :3], part_xyz) + frames[p, :3, 3]
     np.testing.assert_allclose(tcp[:, :3, 3], base_xyz, atol=1.0)   # the summary's placement is rounded
+
+
+def test_the_run_line_says_when_the_cell_cannot_paint_part_of_the_visible_surface():
+    from ocmg.cli.run import _part_line
+    from ocmg.run import PartOutcome
+
+    mesh = shelf_mesh((600.0, 300.0, 600.0), 18.0, even_columns((600.0, 300.0, 600.0), 18.0, 2, 2))
+    surface = PaintSurface(mesh, default_cell().sim_config())
+    figures = coverage_figures(surface, np.full(surface.n_faces, 30.0), default_cell().sim_config()).figures()
+    summary = {"n_paths": 3, "path_length_mm": 1000.0, "cycle_time_s": 60.0, "coverage": 1.0,
+               "unreachable_poses": 0, "coverage_figures": figures}
+    line = " ".join(_part_line(PartOutcome("cab", "cab.stl", "done", summary=summary)).split())
+    share = figures["visible_surface"]["cannot_paint_share"]
+    assert share > 0.05 and f"{100 * share:.0f} % of the visible surface is outside what the cell can paint" in line
+    assert "examples/cells/tilt_rotate.toml" in line

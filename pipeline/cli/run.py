@@ -95,6 +95,10 @@ def _part_line(o: PartOutcome) -> str:
         if pl.get("mode") == "auto":
             detail += (f"; placed {pl['distance_mm']:.0f} mm out, {pl['height_mm']:.0f} mm up, "
                        f"turned {pl['yaw_deg']:.0f} deg")
+        visible = (s.get("coverage_figures") or {}).get("visible_surface") or {}
+        if visible.get("cannot_paint_share", 0) >= 0.01:
+            detail += (f"; {100 * visible['cannot_paint_share']:.0f} % of the visible surface is outside what the "
+                       f"cell can paint: {visible['cannot_paint_why']}")
         if s.get("problems"):
             detail += f"; {len(s['problems'])} problem(s) listed in summary.json"
     style = STATUS_STYLE[o.status]
