@@ -10,6 +10,9 @@ The shapes cover the issue's range: 2-6 compartments, 250-400 mm deep, openings 
 Baseline, default cell (turntable only), 2-core Intel Xeon @ 2.60 GHz, nothing else running, 2026-12-22 (the table
 in docs/real-parts.md, "parts with insides"): coverage 97.6 / 81.6 / 98.8 / 99.4 / 99.4 / 99.9 %, of the visible
 surface 83.2 / 68.3 / 89.9 / 75.2 / 87.2 / 82.9 %, 79 / 158 / 42 / 37 / 21 / 33 paths, 26-80 s per part.
+Through `--cell examples/cells/tilt_rotate.toml` (the same afternoon, with repair's facing split; the example parts
+running on the other core): of the visible surface 99.7 / 96.7 / 99.7 / 99.4 / 99.4 / 99.8 % (= coverage: the cell
+can paint all of it), 130 / 193 / 55 / 78 / 25 / 56 paths, 28-150 s per part.
 """
 from __future__ import annotations
 
