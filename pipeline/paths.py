@@ -53,6 +53,11 @@ class Paths:
             if len(sl):
                 yield self.positions_mm[sl], self.approach[sl]
 
+    @property
+    def starts(self) -> np.ndarray:
+        """(n_paths + 1,) index of each path's first pose in the arrays, and their length at the end."""
+        return np.r_[0, np.cumsum(np.bincount(self.path_ids, minlength=self.n_paths))]
+
     def lengths_mm(self) -> np.ndarray:
         """(n_paths,) polyline length of each path."""
         return np.array([np.linalg.norm(np.diff(p, axis=0), axis=1).sum() for p, _ in self])

@@ -248,7 +248,7 @@ def program_figures(planned: Paths, simple: Paths, reached: Reach, trajectory: T
 def cavity_figures(surface: PaintSurface, paths: Paths, reached: Reach, coverage: Coverage, repaired) -> list[dict]:
     """The summary's account per cavity (ocmg.simulate.cavities): painted share and why the rest is bare (a
     fraction of a second, counted with the report's stage time)."""
-    starts = np.r_[0, np.cumsum(np.bincount(paths.path_ids, minlength=paths.n_paths))]
+    starts = paths.starts
     poses = sorted(reached.unreachable)
     points = np.array([paths.positions_mm[starts[p] + i] for p, i, _ in poses]).reshape(-1, 3)
     left = repaired.log["patches_left"]["largest"] if repaired is not None else []

@@ -11,6 +11,7 @@ on that box, or else through the home posture, come in along the next spray axis
 from __future__ import annotations
 
 import numpy as np
+import trimesh
 from scipy.spatial.transform import Rotation
 
 from ..reach import MAX_STEP_DEG
@@ -128,8 +129,7 @@ def _rise(cell: CellConfig, clear: Clearance, q: np.ndarray, presentation: int, 
     orientation kept (or as far as the robot gets). Returns the line's joints (m, 6)."""
     T = cell.tcp_poses(q)[0]
     to_base = np.linalg.inv(clear.to_part(presentation, track)[0])
-    corners = np.array([[x, y, z] for x in (clear.lo[0], clear.hi[0]) for y in (clear.lo[1], clear.hi[1])
-                        for z in (clear.lo[2], clear.hi[2])])
+    corners = trimesh.bounds.corners(np.stack([clear.lo, clear.hi]))
     top = float((corners @ to_base[:3, :3].T + to_base[:3, 3])[:, 2].max())
     nozzle_z = float(cell.nozzle_positions(q)[0, 2])
     if nozzle_z >= top:

@@ -108,7 +108,7 @@ def report_data(part, paths, reached, trajectory, coverage, cell) -> ReportData:
     if part.mesh is None and part.points_mm is not None:
         step = max(1, -(-len(part.points_mm) // MAX_DISPLAY_POINTS))
         points = np.asarray(part.points_mm)[::step]
-    starts = np.r_[0, np.cumsum(np.bincount(paths.path_ids, minlength=paths.n_paths))]
+    starts = paths.starts
     un = sorted(reached.unreachable)
     pres = cell.presentation
     return ReportData(

@@ -12,6 +12,7 @@ search is rerun with the body checked, on a smaller subsample.
 from __future__ import annotations
 
 import numpy as np
+import trimesh
 
 from .cell import CellConfig, Placement
 from .body import body_hits
@@ -74,7 +75,7 @@ def placement_at(cell: CellConfig, bounds_mm: np.ndarray, gap_mm: float, height_
     turntable angle and tilt (the part's corners turned by yaw + angle, then leant about its lowest point)."""
     pres = cell.presentation
     lo, hi = np.asarray(bounds_mm, float)
-    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    corners = trimesh.bounds.corners(np.stack([lo, hi]))
     corners -= [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]]
     angles = pres.angles_deg if pres.kind == "turntable" else (0.0,)
     tilts = np.radians(pres.tilts_deg if pres.kind == "turntable" else (0.0,))[:, None, None]

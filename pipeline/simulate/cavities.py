@@ -4,7 +4,7 @@ a bookcase's: four); each with where it opens. The summary says per cavity how m
 what keeps the rest bare, so that an unpainted region is named by the compartment it is in."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import ndimage
@@ -90,11 +90,11 @@ def find_cavities(surface: PaintSurface, voxel_mm: float | None = None) -> Cavit
     renumber[np.array(keep, int)] = np.arange(len(keep))
     labels = renumber[labels]          # -1 stays -1 (renumber[-1])
     cavities = Cavities(voxel, np.asarray(lo, float), labels, np.full(surface.n_faces, -1), tuple(openings))
-    face = np.full(surface.n_faces, -1)
+    face = cavities.face
     for side in ([1.0, -1.0] if surface.two_sided else [1.0]):
         probe = cavities.of_points(surface.centroids_mm + side * 0.6 * voxel * surface.normals)
         face = np.where(face < 0, probe, face)
-    return Cavities(voxel, np.asarray(lo, float), labels, face, tuple(openings))
+    return replace(cavities, face=face)
 
 
 def cavity_account(cavities: Cavities, surface: PaintSurface, uncovered_faces: np.ndarray,
@@ -110,10 +110,9 @@ def cavity_account(cavities: Cavities, surface: PaintSurface, uncovered_faces: n
     for row in patches_left:
         c = int(cavities.near(np.asarray(row["centre_mm"], float))[0])
         row["cavity"] = c if c >= 0 else None
-    out = []
+    out, area = [], surface.areas_mm2
     for c in range(cavities.count):
         faces = cavities.face == c
-        area = surface.areas_mm2
         paintable, seen = faces & surface.exterior, faces & surface.visible_faces
         idx = np.argwhere(cavities.labels == c)
         lo = cavities.origin_mm + idx.min(axis=0) * cavities.voxel_mm

@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
+import trimesh
 from scipy.spatial.transform import Rotation
 
 from ...simulate import SimConfig
@@ -167,8 +168,7 @@ class CellConfig:
         else:
             axis = placed[:3, :3] @ ((np.asarray(bounds_mm[0]) + np.asarray(bounds_mm[1])) / 2) + placed[:3, 3]
             axis[2] = 0.0
-        lo, hi = np.asarray(bounds_mm, float)
-        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        corners = trimesh.bounds.corners(np.asarray(bounds_mm, float))
         lowest = float((corners @ placed[:3, :3].T + placed[:3, 3])[:, 2].min())
         out = []
         for tilt in pres.tilts_deg:
