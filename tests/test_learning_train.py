@@ -136,7 +136,8 @@ def test_checkpoint_loads_weights_only_and_resume_continues_the_run(tmp_path):
     log_a = [json.loads(x) for x in (tmp_path / "a" / LOG_FILE).read_text().splitlines()]
     log_b = [json.loads(x) for x in (tmp_path / "b" / LOG_FILE).read_text().splitlines()]
     assert [r["train_total"] for r in log_a[:4]] == [r["train_total"] for r in log_b[:4]]  # before the moments are read
-    np.testing.assert_allclose([r["train_total"] for r in log_a], [r["train_total"] for r in log_b], rtol=1e-3)
+    # (the bf16 moments' rounding drifts the losses after resume by up to 0.12 % on an AMD EPYC, 0.1 % on a Xeon)
+    np.testing.assert_allclose([r["train_total"] for r in log_a], [r["train_total"] for r in log_b], rtol=3e-3)
 
     planner = load_planner(resumed.last_checkpoint)  # rebuilt from the checkpoint alone
     net = MaskPlannerNet(straight.config.model)
