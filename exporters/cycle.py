@@ -27,11 +27,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ocmg.motion.trajectory import SAME_ORIENTATION_RAD
+
 from .thin import thin
 
 
 PAINT, APPROACH, AIR = 0, 1, 2
-_SAME_ORIENTATION_RAD = 1e-4
 _AT_REST_MM_S = 1e-3
 CONFIG_ROUND_DIGITS = 2         # configuration joints to 0.01 deg
 SPEED_STEP_MM_S = 5.0           # modulated paint speeds are programmed to this step (2 % of 250 mm/s)
@@ -181,7 +182,7 @@ def _candidates(t, cell, frames: np.ndarray) -> tuple:
     # speed. (The commanded speed: the first sample after a stop, still slow, belongs to the approach it starts.)
     peak = np.maximum(t.speed_mm_s[keep], np.r_[0.0, t.speed_mm_s[last[:-1]]])
     peak = np.maximum(peak, t.commanded_mm_s(cell.motion.paint_speed_mm_s)[keep])
-    linear = same_pres & (angle < _SAME_ORIENTATION_RAD)
+    linear = same_pres & (angle < SAME_ORIENTATION_RAD)
     move[1:][linear] = np.where(peak[1:][linear] <= 1.01 * cell.motion.paint_speed_mm_s, PAINT, APPROACH)
     move[1:][spray[1:] & prev_spray[1:] & same_path[1:]] = PAINT
     stop = (t.speed_mm_s[keep] < _AT_REST_MM_S) | change | (dwell > 0)

@@ -176,19 +176,20 @@ def test_the_gun_switches_exactly_where_the_piece_starts_and_no_step_exceeds_the
     """A switch time within 1 ms of a sample moves the sample onto it only where the steps either side stay within
     sample_dt_s; otherwise the switch is a sample of its own (a pallet's program had a 40.x ms step)."""
     import ocmg.motion.plan as plan_module
+    from ocmg.motion.moves import Move
 
     cell = default_cell()
     dt = cell.motion.sample_dt_s
     duration = 1.0
 
-    def linear_move(cell, joints_deg, track_mm, speed_mm_s, optimal=True, monotone=False):
+    def linear_move(cell, joints_deg, track_mm, speed_mm_s, optimal=True, monotone=False, linear=True):
         def sample(t):
             t = np.asarray(t, float)
             return np.zeros((len(t), 6)), np.zeros(len(t)), np.zeros((len(t), 3)), np.full(len(t), 1000.0)
         return sample, duration, np.asarray([dt + 0.0005, 0.5, 1.0 - dt - 0.0007])   # when each sample is passed
 
     monkeypatch.setattr(plan_module, "time_move", linear_move)
-    move = plan_module._Move("paint", np.zeros((3, 6)), np.zeros(3), 0, 0, 250.0, paint=(0, 2))
+    move = Move("paint", np.zeros((3, 6)), np.zeros(3), 0, 0, 250.0, paint=(0, 2))
     chunk = plan_module._timed(cell, move)
     steps = np.diff(chunk["t"])
     assert steps.max() <= dt * (1 + 1e-9) and steps.min() > 0
@@ -276,3 +277,58 @@ def test_where_the_joints_hold_a_straight_stroke_slower_the_gun_stays_on_at_a_pr
     assert command[on].min() < 0.97 * 250.0 and command[on].min() >= cell.paint.min_speed_mm_s
     assert np.abs(slow.speed_mm_s[on] / command[on] - 1).max() <= 0.02
     assert verify(slow, cell.with_robot(slow_j1)) == []
+
+
+def _tcp_accel_per_axis(traj: Trajectory) -> np.ndarray:
+    """(n,) the largest TCP acceleration over the base axes at each sample (finite differences; 0 at the ends)."""
+    t, xyz = traj.time_s, traj.tcp_pose_base[:, :3, 3]
+    v = np.diff(xyz, axis=0) / np.diff(t)[:, None]
+    a = np.diff(v, axis=0) / ((t[2:] - t[:-2]) / 2)[:, None]
+    return np.r_[0.0, np.abs(a).max(1), 0.0]
+
+
+def test_joint_moves_run_at_the_joint_limits_and_linear_moves_at_the_cartesian_one():
+    """Air moves are joint moves (MoveJ, PTP, J): the controller runs them at the joints' accelerations, so the
+    timing does too, and the TCP accelerates there beyond the linear moves' Cartesian limit; the approach, retract
+    and painting lines hold it."""
+    cell = replace(default_cell(), presentation=FIXED, placement="fixed", part_position_mm=(1000.0, 0.0, 800.0))
+    box = trimesh.creation.box((300.0, 300.0, 300.0))
+    left = stroke([-100, -150, 0], [100, -150, 0], [0, 1, 0])
+    right = stroke([-100, 150, 0], [100, 150, 0], [0, -1, 0])
+    paths, r, traj = plan([left, right], cell, box)
+    assert verify(traj, cell) == [] and traj.problems == ()          # joint accelerations within their limits
+    accel = _tcp_accel_per_axis(traj)
+    R = traj.tcp_pose_base[:, :3, :3]
+    turning = np.r_[np.einsum("nji,nji->n", R[1:], R[:-1]) < 3.0 - 1e-6, False]   # the gun turns: a joint move
+    limit = cell.motion.cartesian_accel_mm_s2
+    assert accel[turning].max() > 2.0 * limit
+    steady = ~turning & ~np.r_[False, turning[:-1]] & ~np.r_[turning[1:], False]
+    assert accel[steady].max() <= 1.1 * limit
+
+
+def test_the_retract_and_a_lift_on_its_line_are_one_move_a_turn_off_it_is_not():
+    """Backing off the part, the gun retracts along the spray axis and lifts on along it out of the part's box: one
+    straight line, which the robot runs without stopping in the middle; a lift that turns off the line starts a
+    move of its own."""
+    from ocmg.motion.moves import Move, merge_lines
+    from ocmg.motion.route import line
+
+    cell = default_cell()
+    q0 = np.asarray(cell.home_deg, float)
+    T0 = cell.tcp_poses(q0)[0]
+
+    def along(T, d_mm):
+        out = T.copy()
+        out[:3, 3] += d_mm
+        return out
+
+    T1 = along(T0, -100.0 * T0[:3, 2])
+    retract = line(cell, q0, T0, T1)
+
+    def moves(T2):
+        lift = line(cell, retract[-1], T1, T2)
+        return [Move(kind, q, np.zeros(len(q)), -1, 0, 500.0) for kind, q in
+                (("retract", retract), ("approach", lift))]
+    straight = merge_lines(cell, moves(along(T1, -150.0 * T0[:3, 2])))
+    assert len(straight) == 1 and len(straight[0].joints_deg) == len(retract) + 15
+    assert len(merge_lines(cell, moves(along(T1, [0.0, 0.0, 150.0])))) == 2

@@ -16,8 +16,6 @@ REPLANS plans is listed like an unreachable pose (path, index, link).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ..paths import Paths
@@ -25,6 +23,7 @@ from ..reach import Piece, Reach
 from ..robot.body import LINKS
 from ..robot.cell import CellConfig
 from .clearance import Clearance
+from .moves import Move, fixed_orientation, merge_lines
 from .piece_lines import air_ends, piece_lines
 from .route import air, check_direct
 from .spray import (PAINT_SPEED_SHARE, open_ends, sample_times, speed_notes, spray_windows, straight_runs,
@@ -35,21 +34,6 @@ from .trajectory import Trajectory
 
 REPLANS = 2      # plans made again around body touches that only the timed samples found
 HOLD_ROUNDS = 3  # timings of a painting move with the speeds its joints hold on straight stretches (_held_speeds)
-
-
-@dataclass
-class _Move:
-    """One rest-to-rest move before timing: joints (m, 6) deg and track (m,) mm sampled densely along it (one posture
-    for a wait). For a painting move, paint = (first, last) sample of the piece within it."""
-
-    kind: str           # "paint", "approach", "retract", "air", "wait"
-    joints_deg: np.ndarray
-    track_mm: np.ndarray
-    path_id: int
-    presentation: int
-    speed_mm_s: float | np.ndarray   # one TCP speed, or one per sample (m,): a painting move's modulated speeds
-    wait_s: float = 0.0
-    paint: tuple[int, int] | None = None
 
 
 def _order(rch: Reach, cell: CellConfig) -> list:
@@ -124,7 +108,7 @@ def _plan(rch: Reach, cell: CellConfig, clear: Clearance, n_paths: int, paint_sp
     problems: list[str] = []
     home = np.asarray(cell.home_deg, float)
     m = cell.motion
-    moves: list[_Move] = []
+    moves: list[Move] = []
     pieces = [sub for pc in _order(rch, cell) for sub in _split_known(rch, pc, clear, problems)]
     q, track, pres = home, 0.0, (pieces[0].presentation if pieces else 0)
     first_pres = pres
@@ -132,8 +116,9 @@ def _plan(rch: Reach, cell: CellConfig, clear: Clearance, n_paths: int, paint_sp
     problems += [f"path {path}: nothing reachable to paint; skipped" for path in range(n_paths)
                  if path not in painted]
 
-    def air_legs(route, p):
-        return [_Move("air", legq, legt, -1, p, m.air_speed_mm_s) for legq, legt in route]
+    def air_legs(route, p):   # a leg at a fixed orientation (a lift off the part) is a linear move at approach speed
+        return [Move("approach", legq, legt, -1, p, m.approach_speed_mm_s) if fixed_orientation(cell, legq) else
+                Move("air", legq, legt, -1, p, m.air_speed_mm_s) for legq, legt in route]
 
     def way_home(at) -> list:
         """Legs (joints, track) home from `at`, all clear of the part: routed from the first place on the way back
@@ -172,20 +157,20 @@ def _plan(rch: Reach, cell: CellConfig, clear: Clearance, n_paths: int, paint_sp
             moves += air_legs(way_home(here), pres)
             here = None
         if p != pres:
-            moves.append(_Move("wait", home[None], np.array([track]), -1, p, 0.0, cell.presentation.index_time_s))
+            moves.append(Move("wait", home[None], np.array([track]), -1, p, 0.0, cell.presentation.index_time_s))
             pres = p
         moves += air_legs(route_in, p)
         if len(approach) > 1:
-            moves.append(_Move("approach", approach, np.full(len(approach), t0), -1, p, m.approach_speed_mm_s))
+            moves.append(Move("approach", approach, np.full(len(approach), t0), -1, p, m.approach_speed_mm_s))
         first = len(run_in) - 1
         speed = m.paint_speed_mm_s
         if paint_speeds_mm_s is not None:
             sp = paint_speeds_mm_s[pc.dense]
             speed = np.r_[np.full(len(run_in) - 1, sp[0]), sp, np.full(len(ln.run_out) - 1, sp[-1])]
-        moves.append(_Move("paint", stroke, stroke_track, pc.path, p, speed,
+        moves.append(Move("paint", stroke, stroke_track, pc.path, p, speed,
                            paint=(first, first + len(pc.joints_deg) - 1)))
         if len(retract) > 1:
-            moves.append(_Move("retract", retract, np.full(len(retract), t1), -1, p, m.approach_speed_mm_s))
+            moves.append(Move("retract", retract, np.full(len(retract), t1), -1, p, m.approach_speed_mm_s))
         # The way back out (every leg of it checked clear), should no route home be found from here.
         back = [(retract[::-1], np.full(len(retract), t1)), (stroke[::-1], stroke_track[::-1]),
                 (approach[::-1], np.full(len(approach), t0))]
@@ -193,11 +178,11 @@ def _plan(rch: Reach, cell: CellConfig, clear: Clearance, n_paths: int, paint_sp
         q, track, here = retract[-1], t1, (retract[-1], t1, p, back, here)
     moves += air_legs(way_home(here), pres)
     if not moves:
-        moves.append(_Move("wait", home[None], np.zeros(1), -1, first_pres, 0.0, 0.0))
-    return moves, problems, tuple(left_out)
+        moves.append(Move("wait", home[None], np.zeros(1), -1, first_pres, 0.0, 0.0))
+    return merge_lines(cell, moves), problems, tuple(left_out)
 
 
-def _time_checked(cell: CellConfig, moves: list[_Move], clear: Clearance):
+def _time_checked(cell: CellConfig, moves: list[Move], clear: Clearance):
     """Time every move, sample it (at most sample_dt_s apart, and exactly where the gun switches) and check the
     robot body at every sample; a move whose cubic spline swings into the part between the postures the checks
     passed is timed again through the monotone spline, where toppra can time it. Moves an earlier plan timed
@@ -222,14 +207,14 @@ def _time_checked(cell: CellConfig, moves: list[_Move], clear: Clearance):
     return [done[key][0] for key in keys], [done[key][1] for key in keys]
 
 
-def _move_key(mv: _Move) -> tuple:
+def _move_key(mv: Move) -> tuple:
     """What a move's timing depends on."""
     return (mv.kind, mv.path_id, mv.presentation, np.asarray(mv.speed_mm_s).tobytes(), mv.wait_s, mv.paint,
             mv.joints_deg.tobytes(),
             mv.track_mm.tobytes())
 
 
-def _mark_hit_steps(moves: list[_Move], chunks: list[dict], hits: list[np.ndarray], clear: Clearance) -> int:
+def _mark_hit_steps(moves: list[Move], chunks: list[dict], hits: list[np.ndarray], clear: Clearance) -> int:
     """Mark in clear the steps between a move's postures on which a timed sample has the body in the part; how
     many steps are new."""
     new = 0
@@ -242,7 +227,7 @@ def _mark_hit_steps(moves: list[_Move], chunks: list[dict], hits: list[np.ndarra
     return new
 
 
-def _join(cell: CellConfig, rch: Reach, moves: list[_Move], chunks: list[dict], hits: list[np.ndarray],
+def _join(cell: CellConfig, rch: Reach, moves: list[Move], chunks: list[dict], hits: list[np.ndarray],
           clear: Clearance, problems: list, left_out: tuple) -> Trajectory:
     """The timed moves' samples joined into a Trajectory, with the final checks."""
     keep = []
@@ -275,7 +260,7 @@ def _join(cell: CellConfig, rch: Reach, moves: list[_Move], chunks: list[dict], 
                       problems=tuple(dict.fromkeys(problems)), track_mm=cat["track"], left_out=left_out)
 
 
-def _timed(cell: CellConfig, mv: _Move, monotone: bool = False) -> dict:
+def _timed(cell: CellConfig, mv: Move, monotone: bool = False) -> dict:
     """One move timed (time_move; a wait holds its posture) and sampled: times t (k,) from 0, at most sample_dt_s
     apart and exactly where the gun switches on and off; joints q, track, TCP xyz (cell frame), speed, spray, path id
     and presentation per sample, and the duration."""
@@ -283,7 +268,7 @@ def _timed(cell: CellConfig, mv: _Move, monotone: bool = False) -> dict:
         fn, duration, t_at = hold(cell, mv.joints_deg[0], float(mv.track_mm[0])), mv.wait_s, None
     else:
         fn, duration, t_at = time_move(cell, mv.joints_deg, mv.track_mm, mv.speed_mm_s, optimal=mv.kind == "paint",
-                                       monotone=monotone)
+                                       monotone=monotone, linear=mv.kind != "air")
     dt = cell.motion.sample_dt_s
     speeds = np.asarray(mv.speed_mm_s, float)
     for _ in range(HOLD_ROUNDS if mv.paint is not None and duration > 0 else 0):

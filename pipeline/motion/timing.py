@@ -3,7 +3,8 @@ reference section 4). Painting moves with toppra: velocity limits on the joints 
 speed cap; the u bound is scaled per gridpoint so that the cap holds exactly there), acceleration limits on the
 joints (the track) and on x, y, z (Cartesian acceleration, per axis of the cell frame), gridpoints every grid_mm
 and every degree of joint motion, refined where a limit is exceeded between gridpoints. Approach, retract and
-air moves with a compiled profile under the same limits (_profile), each limit held on its own.
+air moves with a compiled profile under the same limits (_profile), each limit held on its own; a joint move (air)
+has no Cartesian acceleration limit, as on a controller.
 """
 from __future__ import annotations
 
@@ -134,15 +135,16 @@ class _SplinePath(ta.interpolator.AbstractGeometricPath):
 
 
 @functools.lru_cache(maxsize=16)
-def _limits(cell: CellConfig) -> tuple[np.ndarray, np.ndarray]:
+def _limits(cell: CellConfig, linear: bool) -> tuple[np.ndarray, np.ndarray]:
     """Velocity and acceleration limits per channel of a _TimingPath (rad, m; read-only): the joints' own, the
-    Cartesian acceleration on x, y, z, none (a large value) on the others, the track's."""
+    Cartesian acceleration on x, y, z (on a linear move; none on a joint move), none (a large value) on the
+    others, the track's."""
     big = 1e3
     track = cell.track is not None
     vel = np.concatenate([np.radians(np.asarray(cell.robot.velocity_deg_s)), [big] * 4,
                           [cell.track.velocity_mm_s / 1000.0] if track else []])
     acc = np.concatenate([np.radians(np.asarray(cell.robot.acceleration_deg_s2)),
-                          [cell.motion.cartesian_accel_mm_s2 / 1000.0] * 3, [big],
+                          [cell.motion.cartesian_accel_mm_s2 / 1000.0 if linear else big] * 3, [big],
                           [cell.track.acceleration_mm_s2 / 1000.0] if track else []])
     vel.flags.writeable = acc.flags.writeable = False
     return vel, acc
@@ -154,7 +156,7 @@ class _TimingPath:
     sample (m,) (a painting move whose speed is modulated), linear in s between them."""
 
     def __init__(self, cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray,
-                 speed_mm_s: float | np.ndarray, monotone: bool = False):
+                 speed_mm_s: float | np.ndarray, monotone: bool = False, linear: bool = True):
         self.with_track = cell.track is not None
         self.fixed_track = float(track_mm[0])
         joints_deg, track_mm, given = fill_steps(joints_deg, track_mm)    # through the postures the checks passed
@@ -175,7 +177,7 @@ class _TimingPath:
         channels = [q, xyz, u[:, None]] + ([tr[:, None]] if self.with_track else [])
         self.s = s
         self.path = _SplinePath(s, np.concatenate(channels, axis=1), monotone)
-        self.vel, self.acc = _limits(cell)
+        self.vel, self.acc = _limits(cell, linear)
         self.s_given = s[np.cumsum(keep) - 1][given]
         caps = np.broadcast_to(np.asarray(speed_mm_s, float) / 1000.0, (len(given),))
         self.cap = float(caps.max())
@@ -200,7 +202,7 @@ class _TimingPath:
 
 
 def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, speed_mm_s: float | np.ndarray,
-              optimal: bool = True, monotone: bool = False):
+              optimal: bool = True, monotone: bool = False, linear: bool = True):
     """Time one rest-to-rest move (joints (m, 6) deg, track positions (m,) mm) under a TCP speed cap (one, or one
     per sample (m,): toppra holds it at each gridpoint, linear between the samples). Returns a function
     t -> (joints_deg, track_mm, tcp_cell_mm, speed_mm_s), the duration (s) and t_at (m,), the time (s) at which each
@@ -213,8 +215,10 @@ def time_move(cell: CellConfig, joints_deg: np.ndarray, track_mm: np.ndarray, sp
     again where a limit is exceeded between gridpoints. Otherwise _profile on the same gridpoints (approach,
     retract, air moves: a little slower than optimal where acceleration binds, at a fraction of a toppra solve).
     monotone: through a shape-preserving spline (_SplinePath), for a move whose cubic spline swings the robot
-    into the part between its samples; a little slower where the joints turn unevenly."""
-    mv = _TimingPath(cell, joints_deg, track_mm, speed_mm_s, monotone)
+    into the part between its samples; a little slower where the joints turn unevenly. linear: a Cartesian move
+    (painting, approach, retract, a lift off the part), whose TCP acceleration the cell's cartesian_accel_mm_s2
+    holds; else a joint move, at the joints' own accelerations as a controller runs one (MoveJ, PTP, J)."""
+    mv = _TimingPath(cell, joints_deg, track_mm, speed_mm_s, monotone, linear)
     if mv.still:
         return hold(cell, joints_deg[0], float(track_mm[0])), 0.0, np.zeros(len(joints_deg))
     if not optimal:

@@ -5,6 +5,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# Samples whose gun orientations differ by less than this (rad) are on a linear move: the exporters program a move at
+# a fixed orientation as a linear one (approach speed, or paint speed), and the plan times it so (a lift off the
+# part under the Cartesian acceleration limit).
+SAME_ORIENTATION_RAD = 1e-4
+
 
 @dataclass(frozen=True)
 class Trajectory:

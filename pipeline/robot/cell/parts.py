@@ -90,7 +90,8 @@ class TrackConfig:
 
 @dataclass(frozen=True)
 class MotionConfig:
-    """Speeds, accelerations and distances of the generated motion."""
+    """Speeds, accelerations and distances of the generated motion. cartesian_accel_mm_s2 holds on linear moves
+    (painting, approach, retract, lifts off the part); air moves are joint moves, at the robot's joint limits."""
 
     paint_speed_mm_s: float = 250.0
     approach_speed_mm_s: float = 500.0
