@@ -332,3 +332,17 @@ def test_the_retract_and_a_lift_on_its_line_are_one_move_a_turn_off_it_is_not():
     straight = merge_lines(cell, moves(along(T1, -150.0 * T0[:3, 2])))
     assert len(straight) == 1 and len(straight[0].joints_deg) == len(retract) + 15
     assert len(merge_lines(cell, moves(along(T1, [0.0, 0.0, 150.0])))) == 2
+
+
+def test_the_next_stroke_runs_from_its_end_nearer_the_robot():
+    """Two strokes drawn the same way across a face, one above the other: the second is painted from where the
+    first ends (boustrophedon), not after a run back across the face; the spray paints the same either way."""
+    cell = replace(default_cell(), presentation=FIXED)
+    box = trimesh.creation.box((400.0, 1200.0, 600.0))
+    low, high = (stroke([-200, -400, z], [-200, 400, z], [1, 0, 0]) for z in (-100, 100))
+    paths, r, traj = plan([low, high], cell, box)
+    assert verify(traj, cell) == [] and traj.problems == ()
+    order = [int(p) for p in dict.fromkeys(traj.path_id[traj.spray])]
+    first, second = (traj.positions_mm[traj.spray & (traj.path_id == p)] for p in order)
+    assert np.linalg.norm(second[0] - first[-1]) < np.linalg.norm(second[-1] - first[-1])
+    assert abs(second[0][1] - first[-1][1]) < 100.0              # both ends on the same side of the face

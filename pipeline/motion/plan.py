@@ -1,11 +1,11 @@
 """retime(): the reach result's pieces -> one timed program, and the samples joined into a Trajectory.
 
 Motion plan: start at the cell's home posture; pieces run grouped by presentation in ascending order (one turntable
-index per presentation used), within a presentation the piece whose start the robot reaches soonest first; before
-a presentation change the robot parks at home and the program waits index_time_s. Each piece is an air move to its
-approach, the approach along the spray axis, the run-in (the piece's own line, gun off), the piece with the gun on,
-the run-out and the retract. The run-in, the piece and the run-out are one timed move, so the gun is switched on and
-off at painting speed. The end is home again.
+index per presentation used), within a presentation the piece whose start or end the robot reaches soonest first,
+run from that end; before a presentation change the robot parks at home and the program waits index_time_s. Each
+piece is an air move to its approach, the approach along the spray axis, the run-in (the piece's own line, gun
+off), the piece with the gun on, the run-out and the retract. The run-in, the piece and the run-out are one timed
+move, so the gun is switched on and off at painting speed. The end is home again.
 
 No move the plan makes goes through the part: the robot always knows a clear way home (routed, or else back the way
 it came with the gun off); a piece it cannot reach clear of the part from the last one is reached from home, and a
@@ -37,24 +37,31 @@ HOLD_ROUNDS = 3  # timings of a painting move with the speeds its joints hold on
 
 
 def _order(rch: Reach, cell: CellConfig) -> list:
-    """Pieces grouped by presentation (ascending), within each group the one whose start the robot reaches soonest
-    first (the slowest joint's travel, track included): pieces in one arm configuration run together, and the
-    robot does not swing its base between neighbouring strokes."""
+    """Pieces grouped by presentation (ascending), within each group the one whose start or end the robot reaches
+    soonest first (the slowest joint's travel, track included), run from that end (the spray paints the same either
+    way): pieces in one arm configuration run together, and the robot does not swing its base between
+    neighbouring strokes."""
     painted = [pc for pc in rch.pieces if len(pc.dense) >= 2]
     if not painted:
         return []
     speed = np.r_[cell.robot.velocity_deg_s, cell.track.velocity_mm_s if cell.track is not None else 1.0]
-    starts = np.array([np.r_[pc.joints_deg[0], pc.track_mm[0]] for pc in painted]) / speed
-    stops = np.array([np.r_[pc.joints_deg[-1], pc.track_mm[-1]] for pc in painted]) / speed
+    ends = np.array([[np.r_[pc.joints_deg[k], pc.track_mm[k]] for k in (0, -1)] for pc in painted]) / speed
     here = np.r_[cell.home_deg, 0.0] / speed
     out = []
     for p in sorted({pc.presentation for pc in painted}):
         todo = [i for i, pc in enumerate(painted) if pc.presentation == p]
         while todo:
-            k = todo.pop(int(np.argmin(np.abs(starts[todo] - here).max(1))))
-            out.append(painted[k])
-            here = stops[k]
+            cost = np.abs(ends[todo] - here).max(2)                     # (todo, 2): from its start, from its end
+            i, end = np.unravel_index(int(np.argmin(cost)), cost.shape)
+            k = todo.pop(int(i))
+            out.append(_reversed(painted[k]) if end else painted[k])
+            here = ends[k, 1 - end]
     return out
+
+
+def _reversed(pc: Piece) -> Piece:
+    """A piece run from its end to its start."""
+    return Piece(pc.path, pc.presentation, pc.dense[::-1], pc.joints_deg[::-1], pc.track_mm[::-1], pc.roll_deg[::-1])
 
 
 def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None, clear: Clearance | None = None,
