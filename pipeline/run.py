@@ -223,7 +223,8 @@ def program_figures(planned: Paths, simple: Paths, reached: Reach, trajectory: T
     """The summary's account of a part's program: paths, times, coverage, what the robot does not reach, placement."""
     unreachable = unreachable_runs(reached.unreachable)
     return {
-        "n_paths": int(simple.n_paths),
+        "n_paths": int(len(np.unique(trajectory.path_id[trajectory.spray]))),   # the program's: paths it paints
+        "n_paths_planned": int(simple.n_paths),   # planned and repair's; those the robot paints none of are problems
         "n_poses": int(len(simple.path_ids)),
         "n_poses_before_rdp": int(len(planned.path_ids)),
         "path_length_mm": round(float(simple.lengths_mm().sum()), 1),

@@ -107,7 +107,8 @@ def test_run_repairs_ready_made_paths_with_a_path_deleted_through_the_cell(tmp_p
     summary = json.loads((out / "box" / "summary.json").read_text())
     log = summary["repair"]
     assert log["coverage_before"] < 0.97 <= log["coverage_after"] == summary["coverage"], log
-    assert log["paths_added"] >= 1 and summary["n_paths"] == paths.n_paths - 1 + log["paths_added"]
+    assert log["paths_added"] >= 1 and summary["n_paths_planned"] == paths.n_paths - 1 + log["paths_added"]
+    assert summary["n_paths"] <= summary["n_paths_planned"]      # the program's: the planned paths it paints
 
 
 def test_repair_paints_a_patch_from_the_direction_the_robot_reaches():

@@ -75,7 +75,8 @@ def key_figures(summary: dict) -> str:
                                  f"p95 {cf['thickness_p95_um']:.1f} µm)")))
     items += [
         _figure("paths", f"{summary.get('n_paths', 0)}",
-                esc(f"{summary.get('n_poses', 0)} poses ({summary.get('n_poses_before_rdp', 0)} before RDP)")),
+                esc(f"painted, of {summary.get('n_paths_planned', summary.get('n_paths', 0))} planned; "
+                    f"{summary.get('n_poses', 0)} poses ({summary.get('n_poses_before_rdp', 0)} before RDP)")),
         _figure("painted length", f"{summary.get('path_length_mm', 0) / 1000:.2f} m"),
         _figure("spray time", f"{summary.get('spray_time_s', 0):.1f} s"),
         _figure("cycle time", f"{summary.get('cycle_time_s', 0):.1f} s"),
