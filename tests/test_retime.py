@@ -25,12 +25,16 @@ def plan(path_list, cell, mesh):
     return paths, r, retime(paths, r, cell, mesh)
 
 
-@pytest.fixture(scope="module")
-def one_metre():
+def one_metre_parts():
     """A straight 1 m stroke across the front of a 0.4 x 1.2 x 0.6 m box, in a fixed cell."""
     cell = replace(default_cell(), presentation=FIXED)
     box = trimesh.creation.box((400.0, 1200.0, 600.0))
     return (cell, box) + plan([stroke([-200, -500, 0], [-200, 500, 0], [1, 0, 0])], cell, box)
+
+
+@pytest.fixture(scope="module")
+def one_metre():
+    return one_metre_parts()
 
 
 def test_one_metre_stroke_takes_about_four_seconds_at_the_cap(one_metre):
@@ -346,3 +350,23 @@ def test_the_next_stroke_runs_from_its_end_nearer_the_robot():
     first, second = (traj.positions_mm[traj.spray & (traj.path_id == p)] for p in order)
     assert np.linalg.norm(second[0] - first[-1]) < np.linalg.norm(second[-1] - first[-1])
     assert abs(second[0][1] - first[-1][1]) < 100.0              # both ends on the same side of the face
+
+
+def test_a_piece_run_from_its_end_has_its_lines_joined_end_to_end():
+    """A piece's lines turned round for running it from its end (the way in when its start is boxed in): the
+    approach ends where the run-in starts, the run-in at the piece's first posture, the run-out leaves from its
+    last, the retract from the run-out's end, and a shortened retract is now the shortened approach."""
+    from ocmg.motion.piece_lines import piece_lines
+    from ocmg.motion.clearance import Clearance
+    import ocmg.motion.plan as plan_module
+
+    cell, box, paths, r, traj = one_metre_parts()
+    pc = r.pieces[0]
+    ln = piece_lines(cell, Clearance(box, cell, r.part_to_base), [pc])[0]
+    ln = replace(ln, shortened=(("retract", 40.0, 100.0),))
+    back, rev = plan_module._reversed(pc), ln.reversed()
+    for a, b in ((rev.approach[-1], rev.run_in[0]), (rev.run_in[-1], back.joints_deg[0]),
+                 (back.joints_deg[-1], rev.run_out[0]), (rev.run_out[-1], rev.retract[0])):
+        np.testing.assert_allclose(a, b, atol=1e-9)
+    assert rev.notes == [f"path {pc.path}: approach shortened to 40 mm of 100 mm (robot limits)"]
+    assert rev.reversed().notes == ln.notes

@@ -49,7 +49,8 @@ def test_run_writes_every_output_and_reports_the_bad_part(first_run):
 
     summary = json.loads((part / "summary.json").read_text())
     assert SUMMARY_KEYS <= summary.keys()
-    assert summary["units"] == "m" and summary["n_paths"] >= 6
+    assert summary["units"] == "m" and summary["n_paths_planned"] >= 6
+    assert 0 < summary["n_paths"] <= summary["n_paths_planned"]        # the program's: the paths it paints
     assert 0.0 < summary["coverage"] <= 1.0
     assert summary["cycle_time_s"] > summary["spray_time_s"] > 0
 

@@ -16,7 +16,8 @@ from .route import off_lines, run_lines
 class PieceLines:
     """The straight lines around one piece: run-in (ending at its first posture) and run-out, joints (m, 6) and
     track (m,) each; approach (ending where the run-in starts) and retract (from the run-out's end), joints (m, 6)
-    at the run-in's first and the run-out's last track position; notes on lines the robot's limits shortened."""
+    at the run-in's first and the run-out's last track position; the lines the robot's limits shortened,
+    (which, mm got, mm asked) each, of path `path`."""
 
     run_in: np.ndarray
     run_in_track: np.ndarray
@@ -24,7 +25,21 @@ class PieceLines:
     run_out_track: np.ndarray
     approach: np.ndarray
     retract: np.ndarray
-    notes: list
+    shortened: tuple
+    path: int
+
+    @property
+    def notes(self) -> list[str]:
+        return [f"path {self.path}: {what} shortened to {got:.0f} mm of {want:g} mm (robot limits)"
+                for what, got, want in self.shortened]
+
+    def reversed(self) -> "PieceLines":
+        """The lines of the piece run from its end (plan.reversed_piece): run-in and run-out swapped and turned
+        round, the retract the approach and the approach the retract."""
+        swap = {"approach": "retract", "retract": "approach"}
+        return PieceLines(self.run_out[::-1], self.run_out_track[::-1], self.run_in[::-1], self.run_in_track[::-1],
+                          self.retract[::-1], self.approach[::-1],
+                          tuple((swap[what], got, want) for what, got, want in self.shortened), self.path)
 
     @property
     def track_in(self) -> float:
@@ -61,11 +76,11 @@ def piece_lines(cell: CellConfig, clear: Clearance, pieces: list[Piece]) -> list
     retract = [q[:k] for q, k in zip(retract, cut(retract, [t[-1] for _, t in ends["out"]]))]
     out = []
     for k, pc in enumerate(pieces):
-        notes = [f"path {pc.path}: {what} shortened to {got:.0f} mm of {want:g} mm (robot limits)"
-                 for what, got, want in (("approach", got_in[k], m.approach_mm), ("retract", got_out[k], m.retract_mm))
-                 if want > 0 and got < want - 1.0]
+        short = tuple((what, float(got), want) for what, got, want in (("approach", got_in[k], m.approach_mm),
+                                                                        ("retract", got_out[k], m.retract_mm))
+                      if want > 0 and got < want - 1.0)
         (qi, ti), (qo, to) = ends["in"][k], ends["out"][k]
-        out.append(PieceLines(qi[::-1], ti[::-1], qo, to, approach[k][::-1], retract[k], notes))
+        out.append(PieceLines(qi[::-1], ti[::-1], qo, to, approach[k][::-1], retract[k], short, pc.path))
     return out
 
 

@@ -24,7 +24,7 @@ from ..robot.body import LINKS
 from ..robot.cell import CellConfig
 from .clearance import Clearance
 from .moves import Move, fixed_orientation, merge_lines
-from .piece_lines import air_ends, piece_lines
+from .piece_lines import PieceLines, air_ends, piece_lines
 from .route import air, check_direct
 from .spray import (PAINT_SPEED_SHARE, open_ends, sample_times, speed_notes, spray_windows, straight_runs,
                     travel_mm, unsprayed_ends_mm)
@@ -62,6 +62,19 @@ def _order(rch: Reach, cell: CellConfig) -> list:
 def _reversed(pc: Piece) -> Piece:
     """A piece run from its end to its start."""
     return Piece(pc.path, pc.presentation, pc.dense[::-1], pc.joints_deg[::-1], pc.track_mm[::-1], pc.roll_deg[::-1])
+
+
+def _way_in(cell: CellConfig, clear: Clearance, pc: Piece, ln: PieceLines, here, home: np.ndarray, track: float):
+    """The air move into a piece: from here ((posture, track), or None at home or across a presentation change),
+    else from home; the piece as ordered first, then run from its other end (its approach may lie in the open
+    where the other one is boxed in). Returns (route or None, whether via home, the piece, its lines)."""
+    ends = ((pc, ln), (_reversed(pc), ln.reversed()))
+    for start in ([here] if here is not None else []) + [(home, track)]:
+        for piece, lines in ends:
+            route = air(cell, clear, start[0], lines.approach[0], piece.presentation, start[1], lines.track_in)
+            if route is not None:
+                return route, start is not here, piece, lines
+    return None, True, pc, ln
 
 
 def retime(paths: Paths, rch: Reach, cell: CellConfig, mesh=None, clear: Clearance | None = None,
@@ -145,15 +158,13 @@ def _plan(rch: Reach, cell: CellConfig, clear: Clearance, n_paths: int, paint_sp
     lines = piece_lines(cell, clear, pieces)
     check_direct(cell, clear, air_ends(pieces, lines, home))
     for pc, ln in zip(pieces, lines):
+        # In: from here, or else home first (the clear way back) and in from there; from either end of the piece.
+        route_in, via_home, pc, ln = _way_in(cell, clear, pc, ln, None if pc.presentation != pres or here is None
+                                             else (q, track), home, track)
         p, t0, t1, approach, retract = pc.presentation, ln.track_in, ln.track_out, ln.approach, ln.retract
         run_in = ln.run_in
         stroke = np.concatenate([run_in[:-1], pc.joints_deg, ln.run_out[1:]])
         stroke_track = np.concatenate([ln.run_in_track[:-1], pc.track_mm, ln.run_out_track[1:]])
-        # In: from here, or else home first (the clear way back) and in from there.
-        route_in = None if p != pres or here is None else air(cell, clear, q, approach[0], p, track, t0)
-        via_home = route_in is None
-        if via_home:
-            route_in = air(cell, clear, home, approach[0], p, track, t0)
         if route_in is None:  # a program that drives through the part is worth less than one piece's paint
             problems.append(f"path {pc.path}: piece from pose {_pose(rch, pc, 0)} ({len(pc.dense)} samples) not "
                             "painted: no air move clear of the part reaches it")
