@@ -10,6 +10,7 @@ from .trajectory import SAME_ORIENTATION_RAD
 
 _LINES = ("approach", "retract")   # the kinds of linear moves merge_lines joins
 
+
 @dataclass
 class Move:
     """One rest-to-rest move before timing: joints (m, 6) deg and track (m,) mm sampled densely along it (one posture
@@ -57,4 +58,3 @@ def _collinear(cell: CellConfig, a: Move, b: Move) -> bool:
         return False
     cos = da @ db / (np.linalg.norm(da) * np.linalg.norm(db))
     return bool(cos > 1.0 - 1e-6 and fixed_orientation(cell, np.concatenate([a.joints_deg, b.joints_deg])))
-

@@ -34,7 +34,7 @@ class PieceLines:
                 for what, got, want in self.shortened]
 
     def reversed(self) -> "PieceLines":
-        """The lines of the piece run from its end (plan.reversed_piece): run-in and run-out swapped and turned
+        """The lines of the piece run from its end (plan._reversed): run-in and run-out swapped and turned
         round, the retract the approach and the approach the retract."""
         swap = {"approach": "retract", "retract": "approach"}
         return PieceLines(self.run_out[::-1], self.run_out_track[::-1], self.run_in[::-1], self.run_in_track[::-1],

@@ -8,11 +8,12 @@ off), the piece with the gun on, the run-out and the retract. The run-in, the pi
 move, so the gun is switched on and off at painting speed. The end is home again.
 
 No move the plan makes goes through the part: the robot always knows a clear way home (routed, or else back the way
-it came with the gun off); a piece it cannot reach clear of the part from the last one is reached from home, and a
-piece it cannot reach even from home is left unpainted and reported. The robot body is checked against the part at
-every sample produced; where a sample touches it although the postures around it passed, the step is marked and the
-program planned again around it (a piece cut there, a line shortened, an air move routed); what still hits after
-REPLANS plans is listed like an unreachable pose (path, index, link).
+it came with the gun off); a piece it cannot reach clear of the part from the last one is reached from its other
+end, or else from home (either end), and a piece it cannot reach even from home is left unpainted and reported.
+The robot body is checked against the part at every sample produced; where a sample touches it although the
+postures around it passed, the step is marked and the program planned again around it (a piece cut there, a line
+shortened, an air move routed); what still hits after REPLANS plans is listed like an unreachable pose (path,
+index, link).
 """
 from __future__ import annotations
 
