@@ -26,7 +26,7 @@ from ..robot.cell import CellConfig
 from .clearance import Clearance
 from .moves import Move, fixed_orientation, merge_lines
 from .piece_lines import PieceLines, air_ends, piece_lines
-from .route import air, check_direct
+from .route import air, check_direct, direct
 from .spray import (PAINT_SPEED_SHARE, open_ends, sample_times, speed_notes, spray_windows, straight_runs,
                     travel_mm, unsprayed_ends_mm)
 from .timing import hold, time_move
@@ -68,13 +68,24 @@ def _reversed(pc: Piece) -> Piece:
 def _way_in(cell: CellConfig, clear: Clearance, pc: Piece, ln: PieceLines, here, home: np.ndarray, track: float):
     """The air move into a piece: from here ((posture, track), or None at home or across a presentation change),
     else from home; the piece as ordered first, then run from its other end (its approach may lie in the open
-    where the other one is boxed in). Returns (route or None, whether via home, the piece, its lines)."""
+    where the other one is boxed in). An end no route from home reaches is boxed in (a compartment's corner): from
+    here only the direct move is tried into it, not the whole search for a route, which fails there too (and cost
+    most of a deep cabinet's planning). Returns (route or None, whether via home, the piece, its lines)."""
     ends = ((pc, ln), (_reversed(pc), ln.reversed()))
-    for start in ([here] if here is not None else []) + [(home, track)]:
+
+    def from_home(piece, lines):         # found once per end: routes are kept in clear.routes
+        return air(cell, clear, home, lines.approach[0], piece.presentation, track, lines.track_in)
+
+    if here is not None:
         for piece, lines in ends:
-            route = air(cell, clear, start[0], lines.approach[0], piece.presentation, start[1], lines.track_in)
+            args = (cell, clear, here[0], lines.approach[0], piece.presentation, here[1], lines.track_in)
+            route = direct(*args) or (air(*args) if from_home(piece, lines) is not None else None)
             if route is not None:
-                return route, start is not here, piece, lines
+                return route, False, piece, lines
+    for piece, lines in ends:
+        route = from_home(piece, lines)
+        if route is not None:
+            return route, True, piece, lines
     return None, True, pc, ln
 
 

@@ -183,6 +183,13 @@ def check_direct(cell: CellConfig, clear: Clearance, ends: list[tuple]) -> None:
     clear.moves_hit([q for q, _ in direct], [e[2] for e in ends], [t for _, t in direct])
 
 
+def direct(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, presentation: int, ta: float,
+           tb: float) -> list[tuple[np.ndarray, np.ndarray]] | None:
+    """The direct joint move qa -> qb as air()'s one leg, or None where it is not clear of the part."""
+    leg = joint_move(cell, qa, qb, ta, tb)
+    return None if clear.move_hits(leg[0], presentation, leg[1]) else [leg]
+
+
 def air(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, presentation: int, ta: float,
         tb: float) -> list[tuple[np.ndarray, np.ndarray]] | None:
     """Air move (qa, track ta) -> (qb, track tb) that keeps the robot out of the part (see module docstring), as a
@@ -202,9 +209,9 @@ def air(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, pres
 def _route(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, presentation: int, ta: float,
            tb: float) -> list[tuple[np.ndarray, np.ndarray]] | None:
     """air() without the reuse."""
-    direct = joint_move(cell, qa, qb, ta, tb)
-    if not clear.move_hits(direct[0], presentation, direct[1]):
-        return [direct]
+    straight = direct(cell, clear, qa, qb, presentation, ta, tb)
+    if straight is not None:
+        return straight
     up_a = _lift(cell, clear, qa, presentation, ta)
     up_b = _lift(cell, clear, qb, presentation, tb)[::-1]
     home = np.asarray(cell.home_deg, float)
