@@ -12,7 +12,9 @@ in docs/real-parts.md, "parts with insides"): coverage 97.6 / 81.6 / 98.8 / 99.4
 surface 83.2 / 68.3 / 89.9 / 75.2 / 87.2 / 82.9 %, 79 / 158 / 42 / 37 / 21 / 33 paths, 26-80 s per part.
 Through `--cell examples/cells/tilt_rotate.toml` (the same afternoon, with repair's facing split; the example parts
 running on the other core): of the visible surface 99.7 / 96.7 / 99.7 / 99.4 / 99.4 / 99.8 % (= coverage: the cell
-can paint all of it), 130 / 193 / 55 / 78 / 25 / 56 paths, 28-150 s per part.
+can paint all of it), 130 / 193 / 55 / 78 / 25 / 56 paths, 28-150 s per part. 2026-12-24, 2-core AMD EPYC, the
+tests on the other core: 98.7 / 95.2 / 99.9 / 99.0 / 99.7 / 99.8 %, 110 / 162 / 46 / 54 / 25 / 56 painted paths,
+78-283 s per part.
 """
 from __future__ import annotations
 
