@@ -157,9 +157,9 @@ def _via(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, pre
 
 def _around(cell, clear, qa, qb, presentation, track, depth=3) -> list[np.ndarray] | None:
     """Joint moves qa -> qb through via postures on the grown bounding box until clear; None if none is found."""
-    direct = joint_move(cell, qa, qb)[0]
-    if not clear.move_hits(direct, presentation, track):
-        return [direct]
+    straight = joint_move(cell, qa, qb)[0]
+    if not clear.move_hits(straight, presentation, track):
+        return [straight]
     if depth == 0:
         return None
     qm = _via(cell, clear, qa, qb, presentation, track)
@@ -179,8 +179,8 @@ def check_direct(cell: CellConfig, clear: Clearance, ends: list[tuple]) -> None:
     """The direct joint moves of the air() calls to come (ends: (qa, qb, presentation, ta, tb) each) checked in one
     body check and one ray query; air() then finds each answer among clear's checked moves (Clearance.moves_hit)."""
     ends = [e for e in ends if _route_key(*e) not in clear.routes]
-    direct = [joint_move(cell, qa, qb, ta, tb) for qa, qb, _, ta, tb in ends]
-    clear.moves_hit([q for q, _ in direct], [e[2] for e in ends], [t for _, t in direct])
+    legs = [joint_move(cell, qa, qb, ta, tb) for qa, qb, _, ta, tb in ends]
+    clear.moves_hit([q for q, _ in legs], [e[2] for e in ends], [t for _, t in legs])
 
 
 def direct(cell: CellConfig, clear: Clearance, qa: np.ndarray, qb: np.ndarray, presentation: int, ta: float,
