@@ -1,4 +1,4 @@
-"""ABB RAPID (.mod) for IRC5/OmniCore (robot-cell reference section 1.1).
+r"""ABB RAPID (.mod) for IRC5/OmniCore (robot-cell reference section 1.1).
 
 One main module `<NAME>.mod` holds the gun's `tooldata`, one `wobjdata` per presentation (the part frame at that
 turntable index or station, fixed in the world), the `speeddata` and routine `main`, which calls the path routines
