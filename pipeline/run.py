@@ -35,12 +35,9 @@ from .motion import Trajectory, retime, verify
 from .report import part_report, report_data, write_index
 from .settings import RunSettings, file_sha256
 from .simplify import simplify
-from .simulate import Coverage, PaintSurface, simulate_trajectory
+from .simulate import Coverage, PaintSurface, coverage_floor, simulate_trajectory
 from .simulate.cavities import cavity_account, find_cavities
 from .write import json_bytes, write_atomic, write_folder
-
-
-COVERAGE_SLACK = 0.005   # coverage a modulated program may lose against the one at the paint speed
 
 
 @dataclass
@@ -147,7 +144,7 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
         lap("simulate")
     if coverage is not None and settings.repair is not None:
         repaired = repair(surface, part.mesh, simple, reached, trajectory, tuple(problems), coverage, settings.cell,
-                          bounds, settings.rdp, settings.repair, settings.raster, clear)
+                          bounds, settings.rdp, settings.repair, settings.raster, clear, settings.planner == "paths")
         simple, reached, trajectory, coverage = repaired.paths, repaired.reached, repaired.trajectory, repaired.coverage
         problems = list(repaired.problems)
         lap("repair")
@@ -194,8 +191,7 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
 def modulate(surface: PaintSurface, paths: Paths, reached: Reach, trajectory: Trajectory, coverage: Coverage,
              problems: list[str], settings: RunSettings, mesh, clear: Clearance):
     """The program timed again with modulated paint speeds (ocmg.modulate) and simulated; kept where it lays more
-    film in spec without losing coverage below the lesser of the program's and the repair target (less
-    COVERAGE_SLACK: the crate example gains 19 % of its area in spec for 0.05 % of coverage). Returns
+    film in spec without losing coverage below coverage_floor (of the program's and the repair target). Returns
     (trajectory, coverage, problems, the modulation's log with both programs' figures and which was kept)."""
     speeds = paint_speeds(surface, reached, trajectory, settings.cell)
     if not speeds.log["knots"]:
@@ -203,7 +199,7 @@ def modulate(surface: PaintSurface, paths: Paths, reached: Reach, trajectory: Tr
     timed = retime(paths, reached, settings.cell, mesh, clear, speeds.paint_speeds_mm_s)
     painted = simulate_trajectory(surface, timed.positions_mm, timed.approach, timed.time_s, timed.spray,
                                   settings.sim, groups=timed.presentation)
-    floor = min(coverage.absolute_coverage, settings.repair.target if settings.repair else 1.0) - COVERAGE_SLACK
+    floor = coverage_floor(coverage.absolute_coverage, settings.repair.target if settings.repair else 1.0)
     kept = painted.film.in_spec > coverage.film.in_spec and painted.absolute_coverage >= floor
     log = {**speeds.log, "kept": kept, **{name: {"film_in_spec": round(c.film.in_spec, 4),
                                                 "coverage": round(c.absolute_coverage, 4),

@@ -120,6 +120,27 @@ def test_extending_a_reach_with_more_paths_equals_reaching_them_all_at_its_place
     assert np.array_equal(grown.reachable_counts, whole.reachable_counts)
 
 
+def test_a_reach_cut_to_some_of_its_paths_equals_reaching_those_alone_at_its_placement():
+    """Pruning drops paths from a reached program: select_reach keeps the others' solutions, renumbered, as reach
+    gives them for those paths alone (the unreachable path's problems gone with it)."""
+    from ocmg.reach import select_reach
+
+    cell = default_cell()
+    front = stroke([-750, -250, 0], [-750, 250, 0], [1, 0, 0])
+    far = (front[0] + [-5000.0, 0.0, 0.0], front[1])
+    back = stroke([750, -250, 0], [750, 250, 0], [-1, 0, 0])
+    side = stroke([-500, -300, -100], [500, -300, -100], [0, 1, 0])
+    whole = reach(Paths.from_list([front, far, back, side]), cell, part_bounds_mm=CUBOID)
+    cut = select_reach(whole, np.array([0, 2, 3]))
+    alone = reach(Paths.from_list([front, back, side]), cell, part_bounds_mm=CUBOID, placement=whole.placement)
+    for name in ("path_ids", "presentation", "reachable", "joints_deg", "dense_pose_index", "dense_path_ids",
+                 "dense_joints_deg", "dense_positions_mm", "reachable_counts"):
+        np.testing.assert_allclose(getattr(cut, name), getattr(alone, name), err_msg=name)
+    assert cut.unreachable == alone.unreachable == ()
+    assert [(pc.path, pc.presentation, pc.dense.tolist()) for pc in cut.pieces] == \
+        [(pc.path, pc.presentation, pc.dense.tolist()) for pc in alone.pieces]
+
+
 def test_state_programme_finds_the_least_cost_sequence():
     """The per-pose choice of (roll, branch) state is the sequence of least joint motion plus posture cost, checked
     against every sequence of a small random problem (poses with no valid state passed over)."""

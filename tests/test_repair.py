@@ -107,7 +107,8 @@ def test_run_repairs_ready_made_paths_with_a_path_deleted_through_the_cell(tmp_p
     summary = json.loads((out / "box" / "summary.json").read_text())
     log = summary["repair"]
     assert log["coverage_before"] < 0.97 <= log["coverage_after"] == summary["coverage"], log
-    assert log["paths_added"] >= 1 and summary["n_paths_planned"] == paths.n_paths - 1 + log["paths_added"]
+    pruned = log["pruned"]["paths_dropped"] if log["pruned"]["kept"] else 0     # repair's, never the painter's
+    assert log["paths_added"] >= 1 and summary["n_paths_planned"] == paths.n_paths - 1 + log["paths_added"] - pruned
     assert summary["n_paths"] <= summary["n_paths_planned"]      # the program's: the planned paths it paints
 
 
@@ -203,7 +204,7 @@ def test_a_part_placed_anew_that_paints_less_is_repaired_again_where_it_stood(mo
     monkeypatch.setattr(repair_module, "simulate_trajectory", simulated)
     monkeypatch.setattr(repair_module, "verify", lambda *a: [])
     got = repair(surface, None, plan, None, None, (), before, default_cell(), np.zeros((2, 3)), RdpConfig(),
-                 RepairConfig(target=0.97, passes=2))
+                 RepairConfig(target=0.97, passes=2, prune=False))   # the mocked programs paint no paths
     assert [c.placed_anew for c in cells] == [True, False]          # the second pass with the part where it stood
     assert got.coverage is full and got.log["discarded_coverage"] == round(worse.absolute_coverage, 4)
     assert len(programs) == 2 and got.reached is programs[1]
@@ -233,10 +234,25 @@ def test_repair_keeps_within_its_path_budget_and_leaves_patches_smaller_than_the
 def test_on_a_part_small_against_the_footprint_repair_still_offers_its_patches():
     """A 60 mm cube has 0.02 m^2 to paint: a tenth of the footprint (1767 mm^2) would be a tenth of a face, so the
     smallest patch repaired is 0.1 % of the part's paintable area instead."""
-    from ocmg.repair.rounds import PART_SHARE, _smallest_mm2
+    from ocmg.repair.rounds import PART_SHARE, smallest_patch_mm2
 
     small = PaintSurface(solid([box([-30, -30, 0], [30, 30, 60])], []), SIM)
     big = PaintSurface(solid([box([-1000, -1000, 0], [1000, 1000, 1000])], []), SIM)
     area = small.areas_mm2[small.exterior].sum()
-    assert _smallest_mm2(RepairConfig(), SIM.gun, small) == pytest.approx(PART_SHARE * area)
-    assert _smallest_mm2(RepairConfig(), SIM.gun, big) == pytest.approx(0.1 * np.pi * 75.0 ** 2)
+    assert smallest_patch_mm2(RepairConfig(), SIM.gun, small) == pytest.approx(PART_SHARE * area)
+    assert smallest_patch_mm2(RepairConfig(), SIM.gun, big) == pytest.approx(0.1 * np.pi * 75.0 ** 2)
+
+
+def test_paths_whose_paint_the_rest_lays_are_pruned_but_never_the_protected_ones():
+    """Two half-box passes, one pass over the whole box and a dab on one half: one path does the job of the other
+    three, and a path that paints nothing goes too; with the first two protected, the whole-box pass goes."""
+    from ocmg.repair.prune import redundant_paths
+
+    surface = PaintSurface(a_box(), SIM)
+    left = surface.centroids_mm[:, 0] < 0
+    dab = left & (surface.centroids_mm[:, 2] > surface.centroids_mm[:, 2].max() - 20)
+    films = {0: np.where(left, 6.0, 0.0), 1: np.where(left, 0.0, 6.0), 2: np.full(surface.n_faces, 6.0),
+             3: np.where(dab, 6.0, 0.0)}   # path 4 paints nothing
+    assert redundant_paths(surface, films, 5, SIM.target_um, max_loss_mm2=0.0) == [0, 1, 3, 4]
+    assert redundant_paths(surface, films, 5, SIM.target_um, max_loss_mm2=0.0, keep=2) == [2, 3, 4]
+    assert redundant_paths(surface, {0: films[0], 1: films[1]}, 2, SIM.target_um, max_loss_mm2=1.0) == []

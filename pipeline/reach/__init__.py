@@ -23,6 +23,6 @@ from .result import Piece, Reach
 from .samples import reference_frames
 from .pieces import MAX_STEP_DEG
 from .solve import reach
-from .extend import extend_reach
+from .extend import extend_reach, select_reach
 
-__all__ = ["MAX_STEP_DEG", "Piece", "Reach", "extend_reach", "reach", "reference_frames"]
+__all__ = ["MAX_STEP_DEG", "Piece", "Reach", "extend_reach", "reach", "reference_frames", "select_reach"]

@@ -1,5 +1,5 @@
-"""extend_reach(): a program's Reach grown by more paths, solving only those (paths are independent in reach once
-the part's placement is fixed)."""
+"""A program's Reach grown by more paths, solving only those (extend_reach), or cut to some of its paths
+(select_reach): paths are independent in reach once the part's placement is fixed."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -37,3 +37,29 @@ def extend_reach(previous: Reach, more: Paths, cell: CellConfig, part_bounds_mm:
                    broken_moves=previous.broken_moves + shifted(new.broken_moves), pieces=previous.pieces + pieces,
                    dense_pose_index=np.r_[previous.dense_pose_index, new.dense_pose_index + poses0],
                    dense_path_ids=np.r_[previous.dense_path_ids, new.dense_path_ids + paths0])
+
+
+def select_reach(previous: Reach, keep: np.ndarray) -> Reach:
+    """The Reach of some of previous's paths (keep: path ids, increasing), renumbered 0..len(keep)-1 in that order,
+    as `reach` gives it for those paths at previous's placement."""
+    keep = np.asarray(keep, int)
+    new_id = np.full(previous.reachable_counts.shape[0], -1)
+    new_id[keep] = np.arange(len(keep))
+    poses, dense = new_id[previous.path_ids] >= 0, new_id[previous.dense_path_ids] >= 0
+    pose_at, dense_at = np.cumsum(poses) - 1, np.cumsum(dense) - 1
+
+    def kept(problems):
+        return tuple((int(new_id[path]), *rest) for path, *rest in problems if new_id[path] >= 0)
+
+    pieces = tuple(replace(pc, path=int(new_id[pc.path]), dense=dense_at[pc.dense]) for pc in previous.pieces
+                   if new_id[pc.path] >= 0)
+    cut = {name: getattr(previous, name)[poses] for name in (
+        "presentation", "joints_deg", "track_mm", "reachable", "roll_deg", "tcp_rotation")}
+    cut |= {name: getattr(previous, name)[dense] for name in (
+        "dense_is_pose", "dense_positions_mm", "dense_tcp_rotation", "dense_joints_deg", "dense_reachable",
+        "dense_presentation")}
+    return replace(previous, **cut, path_ids=new_id[previous.path_ids[poses]],
+                   reachable_counts=previous.reachable_counts[keep], unreachable=kept(previous.unreachable),
+                   unreached_stretches=kept(previous.unreached_stretches), broken_moves=kept(previous.broken_moves),
+                   pieces=pieces, dense_pose_index=pose_at[previous.dense_pose_index[dense]],
+                   dense_path_ids=new_id[previous.dense_path_ids[dense]])

@@ -19,7 +19,8 @@ from ..simplify import RdpConfig, simplify
 from ..simulate import Coverage, PaintSurface, simulate_trajectory
 from .candidates import concat_paths
 from .config import RepairConfig, Repaired
-from .rounds import Tries, repair_log, repair_rounds
+from .prune import prune
+from .rounds import Tries, repair_log, repair_rounds, smallest_patch_mm2
 
 
 class ThroughCell:
@@ -105,7 +106,7 @@ def _group(candidates: list[list], masks: list[np.ndarray], at: int) -> list[tup
 def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: Reach, trajectory: Trajectory,
            problems: tuple[str, ...], coverage: Coverage, cell: CellConfig, bounds: np.ndarray, rdp: RdpConfig,
            config: RepairConfig = RepairConfig(), raster: RasterConfig = RasterConfig(),
-           clear: Clearance | None = None) -> Repaired:
+           clear: Clearance | None = None, keep_plan: bool = False) -> Repaired:
     """Repair rounds on top of a plan that was reached, timed and simulated: its (simplified) paths, their reach,
     trajectory, problems and coverage on `surface` (simulated as the cell's `sim_config` paints), for the cell with
     the part's bounds (2, 3). Repair paths are simplified with rdp like any plan. The plan plus the repair paths is
@@ -113,12 +114,15 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
     rounds start from its paint (up to config.passes). A program that paints less than the one before it (the log's
     discarded_coverage) is dropped; where the part had been placed anew for it, the next pass tries again with the
     part where it stood. Without repair paths the plan comes back as it was. clear: the first program's
-    Clearance (retime), whose routes and timed moves serve the repaired programs at its placement."""
+    Clearance (retime), whose routes and timed moves serve the repaired programs at its placement. With
+    config.prune, the paths whose paint the rest lays go at the end (ocmg.repair.prune; never the plan's own with
+    keep_plan, e.g. a painter's taught paths)."""
     sim = cell.sim_config()
     budget = config.budget(paths.n_paths)
     robot = ThroughCell(mesh, cell, bounds, rdp, paths, reached)
     before, tried, all_added, all_rounds, discarded = coverage, Tries.none(surface.n_faces), [], [], None
     seconds = {"rounds": 0.0, "final_program": 0.0}
+    n_plan = paths.n_paths
     first_clear = clear
     for n in range(config.passes):
         start = time.perf_counter()
@@ -156,7 +160,16 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
         if coverage.absolute_coverage >= config.target:
             break
         robot = ThroughCell(mesh, cell, bounds, rdp, paths, reached, may_place=False)  # on from the real paint
+    pruned = None
+    if config.prune:
+        start = time.perf_counter()
+        paths, reached, trajectory, kept_problems, coverage, pruned = prune(
+            surface, mesh, paths, reached, trajectory, coverage, cell, clear,
+            smallest_patch_mm2(config, sim.gun, surface), config.target, n_plan if keep_plan else 0)
+        problems = problems if kept_problems is None else kept_problems
+        seconds["prune"] = time.perf_counter() - start
     log = repair_log(surface, before, coverage, all_added, all_rounds, tried.exhausted, config, sim.gun, budget)
+    log["pruned"] = pruned
     if discarded is not None:
         log["discarded_coverage"] = discarded  # a repaired program's, lower than the one before it: that one kept
     if all_rounds:

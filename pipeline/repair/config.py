@@ -22,7 +22,10 @@ class RepairConfig:
     an air move and overlap for a few square centimetres).
     path_budget: None, or at most path_budget x the plan's paths (and at least 10) are added over all passes, for
     the largest patches first. Off by default: at 6 x it cost the crate with its 11 taught paths 4 % of coverage
-    (96.9 -> 92.6 %), while the two rules above already keep repair compact."""
+    (96.9 -> 92.6 %), while the two rules above already keep repair compact.
+    prune: at the end, the paths whose going leaves at most a min_patch_share patch bare each (and an estimated
+    0.2 % of the area in all) are dropped; the program timed again without them is kept where it still covers the
+    target or what it covered, less 0.5 % (ocmg.repair.prune, simulate.coverage_floor)."""
 
     target: float = 0.97
     rounds: int = 5
@@ -31,6 +34,7 @@ class RepairConfig:
     passes: int = 2
     min_patch_share: float = 0.1
     path_budget: float | None = None
+    prune: bool = True
 
     def budget(self, plan_paths: int) -> int | None:
         """The repair paths allowed on top of a plan of plan_paths paths (None: no limit)."""

@@ -52,7 +52,7 @@ def repair_rounds(surface: PaintSurface, coverage: Coverage, sim: SimConfig, con
     current = coverage
     added: list[Paths] = []
     rounds = []
-    smallest = _smallest_mm2(config, gun, surface)
+    smallest = smallest_patch_mm2(config, gun, surface)
     exterior_mm2 = float(surface.areas_mm2[surface.exterior].sum())
     left = budget if budget is not None else 10 ** 9
     for r in range(config.rounds):
@@ -131,11 +131,11 @@ def repair_log(surface, before: Coverage, after: Coverage, added: list[Paths], r
     return {"target": config.target, "coverage_before": round(before.absolute_coverage, 4),
             "coverage_after": round(after.absolute_coverage, 4), "paths_added": n_added, "path_budget": budget,
             "rounds": rounds,
-            "patches_left": _left(surface, after, exhausted, config, _smallest_mm2(config, gun, surface),
+            "patches_left": _left(surface, after, exhausted, config, smallest_patch_mm2(config, gun, surface),
                                   budget is not None and n_added >= budget)}
 
 
-def _smallest_mm2(config: RepairConfig, gun, surface: PaintSurface) -> float:
+def smallest_patch_mm2(config: RepairConfig, gun, surface: PaintSurface) -> float:
     """The smallest patch repair offers paths (mm^2): config.min_patch_share of the gun's footprint, or on a part
     whose paintable area is small against the footprint, PART_SHARE of that area."""
     part = PART_SHARE * float(surface.areas_mm2[surface.exterior].sum())

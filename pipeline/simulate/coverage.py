@@ -13,6 +13,7 @@ from .surface import PaintSurface
 
 UNIFORMITY_BAND = 0.2  # film uniformity: the share of the exterior within +-20 % of the mean thickness
 FILM_SHARE_OF = "paintable exterior area"   # what every film share is a share of
+COVERAGE_SLACK = 0.005   # coverage a reworked program (modulated, pruned) may lose below the one it replaces
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,13 @@ class FilmSpec:
         return {"share_of": FILM_SHARE_OF, "target_um": self.target_um, "tolerance": self.tolerance,
                 "band_um": [lo, hi], "in_spec": self.in_spec, "thin": self.thin, "heavy": self.heavy,
                 "over_double_target": self.over_double, "max_um": self.max_um}
+
+
+def coverage_floor(coverage: float, target: float) -> float:
+    """The least coverage a reworked program (speeds modulated, paths pruned) may keep in place of one covering
+    `coverage`, for a repair target `target` (1.0 without repair): COVERAGE_SLACK below the lesser of the two (the
+    crate example gains 19 % of its area in spec from modulation for 0.05 % of coverage)."""
+    return min(coverage, target) - COVERAGE_SLACK
 
 
 def film_spec(thickness_um: np.ndarray, areas_mm2: np.ndarray, target_um: float, tolerance: float) -> FilmSpec:
@@ -216,24 +224,34 @@ def _area_share(thickness_um: np.ndarray, target_um: float, weights: np.ndarray)
     return float(weights[(thickness_um >= target_um) & (thickness_um > 0)].sum() / weights.sum())
 
 
+def path_films(surface: PaintSurface, positions_mm: np.ndarray, approach: np.ndarray, time_s: np.ndarray,
+               spray: np.ndarray, groups: np.ndarray, config: SimConfig) -> tuple[dict[int, np.ndarray], int]:
+    """The film each group of a timed trajectory lays (arrays as in sample_timed; groups (T,) int per sample, e.g.
+    the path or the presentation): ({group: (F,) um}, summing to the trajectory's film; rays cast). Each painted
+    interval belongs to the group of the sample that starts it; groups that paint nothing are absent."""
+    pos, app, dwell, travel, interval = timed_steps(positions_mm, approach, time_s, spray, config.time_step_s)
+    step_group = np.asarray(groups)[interval]
+    films, rays = {}, 0
+    for g in np.unique(step_group):
+        sel = step_group == g
+        films[int(g)], n = deposit_with_rays(surface, pos[sel], app[sel], dwell[sel], config.gun, travel[sel],
+                                             config.chunk_poses)
+        rays += n
+    return films, rays
+
+
 def simulate_trajectory(surface: PaintSurface, positions_mm: np.ndarray, approach: np.ndarray, time_s: np.ndarray,
                         spray: np.ndarray, config: SimConfig,
                         reference_thickness_um: np.ndarray | None = None, groups: np.ndarray | None = None) -> Coverage:
     """Paint a timed trajectory (arrays as in sample_timed) and judge the coverage.
 
-    groups: (T,) int per sample (e.g. the part's presentation); each painted interval belongs to the group of the
-    sample that starts it, and Coverage.coverage_by_group says what each group alone (and cumulatively) covers."""
-    pos, app, dwell, travel, interval = timed_steps(positions_mm, approach, time_s, spray, config.time_step_s)
+    groups: (T,) int per sample (e.g. the part's presentation); Coverage.coverage_by_group says what each group
+    alone (and cumulatively) covers (see path_films)."""
     if groups is None:
+        pos, app, dwell, travel, _ = timed_steps(positions_mm, approach, time_s, spray, config.time_step_s)
         th, rays = deposit_with_rays(surface, pos, app, dwell, config.gun, travel, config.chunk_poses)
         return coverage_figures(surface, th, config, reference_thickness_um, rays)
-    step_group = np.asarray(groups)[interval]
-    per_group, rays = {}, 0
-    for g in np.unique(step_group):
-        sel = step_group == g
-        per_group[int(g)], n = deposit_with_rays(surface, pos[sel], app[sel], dwell[sel], config.gun, travel[sel],
-                                                 config.chunk_poses)
-        rays += n
+    per_group, rays = path_films(surface, positions_mm, approach, time_s, spray, groups, config)
     th = sum(per_group.values()) if per_group else np.zeros(surface.n_faces)
     return coverage_figures(surface, th, config, reference_thickness_um, rays, per_group)
 
