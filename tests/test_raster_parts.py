@@ -78,7 +78,8 @@ def test_raster_run_writes_programs_with_the_repair_in_the_summary(raster_run):
         modulated = summary["modulation"]        # the program kept: modulated, or the repaired one at one speed
         final = modulated["modulated"]["coverage"] if modulated.get("kept") else log["coverage_after"]
         assert log["target"] == 0.97 and final == pytest.approx(summary["coverage"], abs=1e-4)
-        assert summary["n_paths"] >= log["paths_added"] >= 0
+        dropped = log["pruned"]["paths_dropped"] if log["pruned"]["kept"] else 0   # pruning may drop plan paths
+        assert summary["n_paths"] + dropped >= log["paths_added"] >= 0
         rows = (out / name / "paths.txt").read_text().split()
         strokes = {r.split(";")[-1] for r in rows if ";" in r}
         assert len(strokes) >= summary["n_paths"]  # every path exported (a path cut across presentations: pieces)

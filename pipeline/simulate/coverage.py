@@ -42,8 +42,8 @@ class FilmSpec:
 
 def coverage_floor(coverage: float, target: float) -> float:
     """The least coverage a reworked program (speeds modulated, paths pruned) may keep in place of one covering
-    `coverage`, for a repair target `target` (1.0 without repair): COVERAGE_SLACK below the lesser of the two (the
-    crate example gains 19 % of its area in spec from modulation for 0.05 % of coverage)."""
+    `coverage`, for a repair target `target` (1.0 without repair): COVERAGE_SLACK below the lesser of the two, so
+    a program short of the target is not made shorter by more than that."""
     return min(coverage, target) - COVERAGE_SLACK
 
 
