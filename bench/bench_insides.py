@@ -15,7 +15,8 @@ running on the other core): of the visible surface 99.7 / 96.7 / 99.7 / 99.4 / 9
 can paint all of it), 130 / 193 / 55 / 78 / 25 / 56 paths, 28-150 s per part. 2026-12-24, 2-core AMD EPYC, the
 tests on the other core: 98.7 / 95.2 / 99.9 / 99.0 / 99.7 / 99.8 %, 110 / 162 / 46 / 54 / 25 / 56 painted paths,
 78-283 s per part. 2026-12-25, the same machine alone, repair pruning its program: 98.6 / 95.1 / 99.9 / 99.0 /
-99.7 / 99.8 %, 68 / 105 / 35 / 36 / 25 / 36 paths, 35-129 s per part (the first includes compiling the kinematics).
+99.7 / 99.8 %, 68 / 105 / 35 / 36 / 25 / 36 paths, 35-129 s per part (the first includes compiling the kinematics);
+with the body's crossings as embree segment queries (ocmg.rays), the same programs in 26-84 s per part.
 """
 from __future__ import annotations
 

@@ -240,13 +240,14 @@ def test_on_a_track_the_run_in_keeps_the_rail_moving_so_the_stroke_is_sprayed_fr
 
 @pytest.mark.parametrize("without_run_in", ["spray", "leave"])
 def test_a_stroke_with_no_room_for_its_run_in_is_sprayed_from_its_first_pose_or_left_as_the_cell_says(without_run_in):
-    """A block 45 mm before the stroke's start stops the run-in short of the distance the TCP needs to reach paint
-    speed: "spray" keeps the gun on from the first pose while the TCP accelerates, "leave" switches it on only at
-    paint speed; either way the problem says so, and the rest of the stroke is at paint speed."""
+    """A block 46 mm before the stroke's start (the gun's 35 mm capsule leaves 11 mm) stops the run-in short of the
+    distance the TCP needs to reach paint speed: "spray" keeps the gun on from the first pose while the TCP
+    accelerates, "leave" switches it on only at paint speed; either way the problem says so, and the rest of the
+    stroke is at paint speed."""
     cell = default_cell()
     cell = replace(cell, presentation=FIXED, paint=replace(cell.paint, without_run_in=without_run_in))
     block = trimesh.creation.box((200.0, 40.0, 200.0))
-    block.apply_translation([-300.0, -565.0, 0.0])
+    block.apply_translation([-300.0, -566.0, 0.0])
     part = trimesh.util.concatenate([trimesh.creation.box((400.0, 1200.0, 600.0)), block])
     paths, r, traj = plan([stroke([-200, -500, 0], [-200, 500, 0], [1, 0, 0])], cell, part)
     paint = np.flatnonzero(traj.spray)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..rays import mesh_rays
 from ..robot.body import LINKS, body_hits, fill_steps
 from ..robot.cell import CellConfig
 
@@ -92,11 +93,8 @@ class Clearance:
             within[first[(first > 0) & (first < len(points))] - 1] = False    # no segment between two polylines
             use = (length > 1e-9) & within
             if use.any():
-                org, dirs = points[:-1][use], d[use] / length[use, None]
-                loc, ray, _ = self.mesh.ray.intersects_location(org, dirs, multiple_hits=False)
-                if len(ray):
-                    crossing = np.linalg.norm(loc - org[ray], axis=1) <= length[use][ray]
-                    bad[1:][np.flatnonzero(use)[ray[crossing]]] = True
+                crossing = ~mesh_rays(self.mesh).clear(points[:-1][use], d[use] / length[use, None], length[use])
+                bad[1:][np.flatnonzero(use)[crossing]] = True
         return np.split(bad, np.cumsum([len(p) for p in polylines])[:-1])
 
     def link_hits(self, joints_deg: np.ndarray, presentation, track_mm=0.0) -> np.ndarray:

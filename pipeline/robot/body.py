@@ -1,5 +1,5 @@
 """The robot's body against the part: the gun, wrist, forearm and upper arm as capsules along the kinematic chain,
-tested against the part mesh with embree rays (through trimesh): a capsule touches the part when its axis or one of
+tested against the part mesh with embree segment queries (ocmg.rays): a capsule touches the part when its axis or one of
 four lines on its surface (at +-radius in two perpendicular directions) crosses a face. The nozzle and the shoulder
 are outside the part, so a link lying wholly inside it would leave a crossing on the chain between them.
 """
@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..rays import mesh_rays
 from .model import RobotModel
 
 # Link radii (mm): a slim painting arm of the IRB 52 class with a gun the size of an air-spray gun. The arm's real
@@ -82,11 +83,7 @@ def capsule_hits(mesh, segments: np.ndarray, radii_mm: np.ndarray = RADII_MM) ->
     v = np.cross(d, u)
     offsets = np.stack([np.zeros_like(u), r * u, -r * u, r * v, -r * v], axis=1)       # (m, 5, 3)
     org = (a[:, None] + offsets).reshape(-1, 3)
-    dirs = np.repeat(d, 5, axis=0)
-    loc, ray, _ = mesh.ray.intersects_location(org, dirs, multiple_hits=False)
-    hit = np.zeros(len(org), bool)
-    if len(ray):
-        hit[ray[np.linalg.norm(loc - org[ray], axis=1) <= np.repeat(length, 5)[ray]]] = True
+    hit = ~mesh_rays(mesh).clear(org, np.repeat(d, 5, axis=0), np.repeat(length, 5))
     out[np.flatnonzero(use)] = hit.reshape(-1, 5).any(1)
     return out.reshape(n, L)
 

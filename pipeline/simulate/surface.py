@@ -3,50 +3,16 @@ of which faces are paintable (visible from outside)."""
 from __future__ import annotations
 
 import functools
-import importlib
 import math
 
 import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
+from ..rays import MeshRays
 from .config import SimConfig
 
 CONTACT_MM = 2.0   # faces looking down this close to a standing part's lowest point rest on its support
-
-
-class _Occlusion:
-    """Segment occlusion queries on a triangle mesh with embree (embreex), in float32 around the mesh centre.
-
-    embreex is required: without it ray casting falls back to pure Python, thousands of times slower.
-    (trimesh's RayMeshIntersector wraps the same scene, but offers no ray length limit, which is the query needed here,
-    and its conversions cost more than the ray casting itself.)
-    """
-
-    def __init__(self, vertices: np.ndarray, faces: np.ndarray):
-        try:
-            scene_module = importlib.import_module("embreex.rtcore_scene")
-            mesh_module = importlib.import_module("embreex.mesh_construction")
-        except ImportError as err:
-            raise RuntimeError(
-                "paint simulation needs the embree ray tracer: install the Python package embreex "
-                f"(pip install embreex); it could not be imported ({err})"
-            ) from err
-        self.offset = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
-        self.scene = scene_module.EmbreeScene()
-        mesh_module.TriangleMesh(scene=self.scene, vertices=(vertices - self.offset).astype(np.float32),
-                                 indices=np.ascontiguousarray(faces, dtype=np.int32))
-
-    def clear(self, origins: np.ndarray, directions: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-        """(n,) bool: no triangle crosses the segment origins (n, 3) + [0, lengths (n,)] * unit directions (n, 3)."""
-        return self.scene.run((origins - self.offset).astype(np.float32), directions.astype(np.float32),
-                              dists=lengths.astype(np.float32), query="OCCLUDED") == -1
-
-    def first(self, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
-        """(n,) index of the first triangle each ray origins (n, 3) + t unit directions (n, 3), t > 0, hits (-1:
-        none)."""
-        return self.scene.run((origins - self.offset).astype(np.float32), directions.astype(np.float32),
-                              query="INTERSECT")
 
 
 def subdivide_triangles(triangles: np.ndarray, max_edge_mm: float,
@@ -142,7 +108,7 @@ class PaintSurface:
             self.two_sided = not merged.is_watertight
         else:
             self.two_sided = bool(config.two_sided)
-        self._occlusion = _Occlusion(vertices, self.mesh.faces)
+        self._occlusion = MeshRays(vertices, self.mesh.faces)
         self.exterior = paintable_exterior(self, config.exterior_directions, config.floor, config.floor_tilt_deg)
         self._floor, self._directions = config.floor, config.exterior_directions
 
