@@ -1,7 +1,7 @@
 """The robot's body against the part: the gun, wrist, forearm and upper arm as capsules along the kinematic chain,
-tested against the part mesh with embree segment queries (ocmg.rays): a capsule touches the part when its axis or one of
-four lines on its surface (at +-radius in two perpendicular directions) crosses a face. The nozzle and the shoulder
-are outside the part, so a link lying wholly inside it would leave a crossing on the chain between them.
+tested against the part mesh with embree segment queries (ocmg.rays): a capsule touches the part when its axis or
+one of four lines on its surface (at +-radius in two perpendicular directions) crosses a face. The nozzle and the
+shoulder are outside the part, so a link lying wholly inside it would leave a crossing on the chain between them.
 """
 from __future__ import annotations
 
