@@ -35,7 +35,7 @@ from .motion import Trajectory, retime, verify
 from .report import part_report, report_data, write_index
 from .settings import RunSettings, file_sha256
 from .simplify import simplify
-from .simulate import Coverage, PaintSurface, coverage_floor, simulate_trajectory
+from .simulate import Coverage, PaintSurface, coverage_floor, simulate_program
 from .simulate.cavities import cavity_account, find_cavities
 from .write import json_bytes, write_atomic, write_folder
 
@@ -138,9 +138,7 @@ def process_part(source: str, name: str, settings: RunSettings, config_sha256: s
     if settings.simulate and surface is None:
         problems.append(no_surface)
     elif settings.simulate:
-        coverage = simulate_trajectory(surface, trajectory.positions_mm, trajectory.approach,
-                                       trajectory.time_s, trajectory.spray, settings.sim,
-                                       groups=trajectory.presentation)
+        coverage = simulate_program(surface, trajectory, settings.sim)
         lap("simulate")
     if coverage is not None and settings.repair is not None:
         repaired = repair(surface, part.mesh, simple, reached, trajectory, tuple(problems), coverage, settings.cell,
@@ -197,8 +195,7 @@ def modulate(surface: PaintSurface, paths: Paths, reached: Reach, trajectory: Tr
     if not speeds.log["knots"]:
         return trajectory, coverage, problems, speeds.log
     timed = retime(paths, reached, settings.cell, mesh, clear, speeds.paint_speeds_mm_s)
-    painted = simulate_trajectory(surface, timed.positions_mm, timed.approach, timed.time_s, timed.spray,
-                                  settings.sim, groups=timed.presentation)
+    painted = simulate_program(surface, timed, settings.sim)
     floor = coverage_floor(coverage.absolute_coverage, settings.repair.target if settings.repair else 1.0)
     kept = painted.film.in_spec > coverage.film.in_spec and painted.absolute_coverage >= floor
     log = {**speeds.log, "kept": kept, **{name: {"film_in_spec": round(c.film.in_spec, 4),

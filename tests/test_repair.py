@@ -201,7 +201,7 @@ def test_a_part_placed_anew_that_paints_less_is_repaired_again_where_it_stood(mo
     monkeypatch.setattr(repair_module, "repair_rounds", rounds)
     monkeypatch.setattr(repair_module, "retime", lambda *a: programs.append(a[1]) or SimpleNamespace(
         problems=(), positions_mm=None, approach=None, time_s=None, spray=None, presentation=None))
-    monkeypatch.setattr(repair_module, "simulate_trajectory", simulated)
+    monkeypatch.setattr(repair_module, "simulate_program", simulated)
     monkeypatch.setattr(repair_module, "verify", lambda *a: [])
     got = repair(surface, None, plan, None, None, (), before, default_cell(), np.zeros((2, 3)), RdpConfig(),
                  RepairConfig(target=0.97, passes=2, prune=False))   # the mocked programs paint no paths

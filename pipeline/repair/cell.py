@@ -16,7 +16,7 @@ from ..raster import RasterConfig
 from ..reach import Reach, extend_reach, reach
 from ..robot.cell import CellConfig
 from ..simplify import RdpConfig, simplify
-from ..simulate import Coverage, PaintSurface, simulate_trajectory
+from ..simulate import Coverage, PaintSurface, simulate_program
 from .candidates import concat_paths
 from .config import RepairConfig, Repaired
 from .prune import prune
@@ -143,8 +143,7 @@ def repair(surface: PaintSurface, mesh: trimesh.Trimesh, paths: Paths, reached: 
         got = robot.reach_program(concat_paths(*added))
         clear = Clearance.reuse(clear, mesh, cell, got.part_to_base)  # placed anew: kept for the next pass
         timed = retime(longer, got, cell, mesh, clear)
-        painted = simulate_trajectory(surface, timed.positions_mm, timed.approach, timed.time_s, timed.spray, sim,
-                                      groups=timed.presentation)
+        painted = simulate_program(surface, timed, sim)
         seconds["final_program"] += time.perf_counter() - start
         if painted.absolute_coverage <= coverage.absolute_coverage:
             # the program with these repair paths paints less (placed anew, or runs the robot cannot keep)

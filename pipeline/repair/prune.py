@@ -11,7 +11,7 @@ from ..motion.clearance import Clearance
 from ..paths import Paths
 from ..reach import Reach, select_reach
 from ..robot.cell import CellConfig
-from ..simulate import Coverage, PaintSurface, coverage_floor, path_films, simulate_trajectory
+from ..simulate import Coverage, PaintSurface, coverage_floor, path_films, simulate_program
 
 ESTIMATE_BUDGET = 0.002   # coverage (share of the paintable exterior) the paths chosen may take away, estimated
 
@@ -57,11 +57,11 @@ def prune(surface: PaintSurface, mesh, paths: Paths, reached: Reach, trajectory:
     if not gone:
         return paths, reached, trajectory, None, coverage, log
     kept = np.setdiff1d(np.arange(paths.n_paths), gone)
-    fewer = Paths.from_list([path for i, path in enumerate(paths) if i not in set(gone)])
+    every = list(paths)
+    fewer = Paths.from_list([every[i] for i in kept])
     got = select_reach(reached, kept)
     timed = retime(fewer, got, cell, mesh, Clearance.reuse(clear, mesh, cell, got.part_to_base))
-    painted = simulate_trajectory(surface, timed.positions_mm, timed.approach, timed.time_s, timed.spray, sim,
-                                  groups=timed.presentation)
+    painted = simulate_program(surface, timed, sim)
     log |= {"coverage_before": round(coverage.absolute_coverage, 4),
             "coverage_after": round(painted.absolute_coverage, 4), "cycle_before_s": round(trajectory.duration_s, 1),
             "cycle_after_s": round(timed.duration_s, 1)}

@@ -28,11 +28,11 @@ rule and the spacing are the painting cell's (`CellConfig.sim_config`).
 """
 from .config import SimConfig
 from .coverage import (Coverage, coverage_figures, coverage_floor, path_films, relative_coverage, simulate_paths,
-                       simulate_trajectory)
+                       simulate_program, simulate_trajectory)
 from .deposition import deposit, paths_thickness, sample_timed
 from .gun import PROFILES, GunConfig
 from .surface import PaintSurface, paintable_exterior, subdivide_triangles
 
 __all__ = ["PROFILES", "Coverage", "GunConfig", "PaintSurface", "SimConfig", "coverage_figures", "coverage_floor",
            "deposit", "paintable_exterior", "path_films", "paths_thickness", "relative_coverage", "sample_timed",
-           "simulate_paths", "simulate_trajectory", "subdivide_triangles"]
+           "simulate_paths", "simulate_program", "simulate_trajectory", "subdivide_triangles"]

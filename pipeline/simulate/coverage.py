@@ -256,6 +256,13 @@ def simulate_trajectory(surface: PaintSurface, positions_mm: np.ndarray, approac
     return coverage_figures(surface, th, config, reference_thickness_um, rays, per_group)
 
 
+def simulate_program(surface: PaintSurface, trajectory, config: SimConfig) -> Coverage:
+    """A timed program (a motion.Trajectory: positions_mm, approach, time_s, spray, presentation) painted and
+    judged, with what each presentation of the part covers (Coverage.coverage_by_group)."""
+    return simulate_trajectory(surface, trajectory.positions_mm, trajectory.approach, trajectory.time_s,
+                               trajectory.spray, config, groups=trajectory.presentation)
+
+
 def simulate_paths(surface: PaintSurface, paths: Paths, config: SimConfig,
                    reference_thickness_um: np.ndarray | None = None) -> Coverage:
     """Paint an untimed pose set (see paths_thickness) and judge the coverage."""
